@@ -1,0 +1,1 @@
+"""Hardware drivers (compass, sensor board, Andros link) behind one interface, and the simulator."""

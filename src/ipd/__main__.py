@@ -1,0 +1,3 @@
+from ipd.cli import main
+
+raise SystemExit(main())

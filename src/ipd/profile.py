@@ -1,0 +1,119 @@
+"""Platform profiles: every number that belongs to a robot rather than to the algorithm.
+
+The IPD is platform independent (thesis 3.1); a profile "applies" it to a platform. The Andros
+numbers below come from the thesis where it gives them (sections cited) and are otherwise
+engineering estimates for a Remotec Andros, marked as such.
+
+Conventions used throughout the project:
+
+* Lengths in inches, angles in degrees, times in seconds, unless a name says otherwise.
+* Heading: compass degrees, 0..360, clockwise seen from above. A positive
+  ``rotational_z_pct`` turns clockwise (heading increases), as JAUS's z-down vehicle frame has it.
+* Flipper (auxiliary track) angle: degrees relative to the chassis deck line, 0 = flipper in line
+  with the chassis, positive = flipper tip raised (front flipper pointing forward and up, rear
+  flipper pointing backward and up), negative = tip lowered below the track contact line. The
+  mechanical range is -65..+85 (thesis 2.1). A positive flipper rate command raises the tip.
+* Stair frame (thesis appendix B): x along the flight axis (horizontal, positive up the flight),
+  z up; the chassis pitch is positive nose-up.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+@dataclass(frozen=True, slots=True)
+class GP2D12Calibration:
+    """Sharp GP2D12 range sensor through the TLC545 8-bit ADC (thesis fig. 4-1).
+
+    distance_in = scale * adc ** exponent.
+    """
+
+    scale: float = 496.6
+    exponent: float = -0.9
+    adc_min: int = 1
+    adc_max: int = 255
+    range_min_in: float = 10 / 2.54  # 10 cm, datasheet
+    range_max_in: float = 80 / 2.54  # 80 cm, datasheet
+    update_hz: float = 31.25  # datasheet; sampled by the board at 20 Hz (thesis 2.3.1)
+
+
+@dataclass(frozen=True, slots=True)
+class DWTCalibration:
+    """Draw-wire transducer on a flipper drum (thesis 2.3.2, Eq. 2-1).
+
+    angle_from_bottom_stop = span_deg * (V - v_low) / (v_high - v_low); the flipper angle is
+    that plus ``offset_deg`` (-65: the bottom stop sits 65 deg below the chassis line).
+    ``v_low``/``v_high`` are the voltages observed at the stops (thesis 4.2): per robot, per track.
+    """
+
+    v_low: float = 0.62
+    v_high: float = 4.41
+    span_deg: float = 150.0
+    offset_deg: float = -65.0
+    vref: float = 5.0  # TLC545 reference; counts = V / vref * 255
+
+
+@dataclass(frozen=True, slots=True)
+class StairCounterTuning:
+    """Stair counter parameters (thesis 2.3.1, 4.1.2); see ``ipd.stair_counter`` for the reading taken."""
+
+    threshold: float = -0.2
+    median_window: int = 3
+
+
+@dataclass(frozen=True, slots=True)
+class PlatformProfile:
+    """One robot: geometry, actuation limits, calibrations, tolerances and timeouts."""
+
+    name: str = "andros"
+    # Geometry (engineering estimates for an Andros; the thesis's fig. 2-2 dimensions are not in the text).
+    chassis_length_in: float = 40.0  # main track length, front axle to rear axle
+    track_radius_in: float = 3.0  # main track wheel radius
+    flipper_length_in: float = 16.0  # axle to flipper tip
+    flipper_min_deg: float = -65.0  # thesis 2.1
+    flipper_max_deg: float = 85.0  # thesis 2.1
+    # IR stair counter (thesis 2.3.1): front sensor ahead of the rear by 1 inch, beams perpendicular
+    # to the chassis. Positions along the chassis from its centre, positive forward.
+    ir_front_x_in: float = 14.0
+    ir_sensor_offset_in: float = 1.0  # thesis 2.3.1
+    ir_height_in: float = 4.0  # above the track contact line; envelope 3-8 in (issue 3)
+    # Actuation (thesis 2.1, 2.2): the embedded controller accepts at most 5 Hz; commands act late.
+    max_speed_in_s: float = 8.0  # at 100 % propulsive linear X
+    max_turn_rate_deg_s: float = 30.0  # at 100 % propulsive rotational Z
+    flipper_rate_deg_s: float = 20.0  # at 100 % flipper command
+    link_rate_hz: float = 5.0  # thesis 2.1
+    actuation_lag_s: float = 0.2  # thesis 5: the halt overshoot
+    tick_hz: float = 20.0  # thesis 2.3.1: sensors polled at 20 Hz
+    # Calibrations.
+    gp2d12: GP2D12Calibration = field(default_factory=GP2D12Calibration)
+    dwt_front: DWTCalibration = field(default_factory=DWTCalibration)
+    dwt_rear: DWTCalibration = field(default_factory=DWTCalibration)
+    stair_counter: StairCounterTuning = field(default_factory=StairCounterTuning)
+    heading_median_window: int = 3  # thesis 2.3.3: 3 cycles, 0.15 s
+    # Tolerances (thesis 3.2.4, 3.2.5, 4.2, 4.3).
+    track_tolerance_deg: float = 1.0
+    heading_tolerance_deg: float = 4.0
+    skew_tolerance_deg: float = 6.0  # thesis 3.2.5: rotation stops under 6 deg
+    # Sensor timeouts: silent longer than this -> safe stop and Failure (issue 6).
+    ir_timeout_s: float = 0.25
+    dwt_timeout_s: float = 0.25
+    compass_timeout_s: float = 0.25
+
+    @property
+    def critical_length_in(self) -> float:
+        """1.5 x robot length (thesis 3.2.6): shorter flights get protocol 1."""
+        return 1.5 * self.chassis_length_in
+
+    @property
+    def tick_s(self) -> float:
+        return 1.0 / self.tick_hz
+
+    @property
+    def ir_rear_x_in(self) -> float:
+        return self.ir_front_x_in - self.ir_sensor_offset_in
+
+
+ANDROS = PlatformProfile()
+
+PROFILES: dict[str, PlatformProfile] = {"andros": ANDROS}
