@@ -58,8 +58,44 @@ class DWTCalibration:
 class StairCounterTuning:
     """Stair counter parameters (thesis 2.3.1, 4.1.2); see ``ipd.stair_counter`` for the reading taken."""
 
-    threshold: float = -0.2
+    threshold: float = -0.2  # thesis 4.1.2, on d2; drawn on plots (the decision uses the fields below)
     median_window: int = 3
+    # issue 3 (docs/stair_counter.md): a nosing is a maximum of the median-filtered ADC count that
+    # the signal then falls ``prominence_counts`` below (hysteresis).
+    prominence_counts: float = 4.0  # ~6 sd of the filtered noise; tools/measure_counter.py
+    # End of world (thesis 2.3.1): the level reading jumps by more than this (rise >= 6 in, issue 3).
+    eow_jump_in: float = 2.5
+    eow_pair_ticks: int = 10  # a counter event this close to the landing edge is the edge itself
+
+
+@dataclass(frozen=True, slots=True)
+class FlipperPoses:
+    """Named flipper angles the stair protocols ask for (thesis 3.2.4-3.2.7), in the flipper
+    convention above (degrees relative to the chassis deck line, + = tip raised), derived from the
+    stair pitch beta where the thesis says so. See docs/trees.md for the figure-by-figure reading.
+    """
+
+    catch_extra_deg: float = 15.0  # how far below the landing/stair plane "down to catch" reaches
+
+    def angle_deg(self, name: str, beta_deg: float) -> float:
+        """The angle of pose ``name`` for a flight of pitch ``beta_deg``."""
+        table = {
+            # chassis level on the approach floor: tip raised to meet the stair line (fig. 3-7a)
+            "aligned_with_beta": beta_deg,
+            # chassis level: in line with the deck, i.e. parallel to the ground (3.2.5 stage 1)
+            "parallel_to_ground": 0.0,
+            # chassis on the flight (pitched by beta): in line with the deck = along the stair line
+            "parallel_with_stair_line": 0.0,
+            # chassis pitched by beta, tip down to the plane it is about to meet (figs. 3-7c, 3-8a)
+            "down_to_catch": -(beta_deg + self.catch_extra_deg),
+            # descending: rear tips down to lift the rear onto the stair plane (fig. 3-8b)
+            "rear_down_to_rotate": -beta_deg,
+            # chassis nose-down on the flight: tip raised by beta = level with the floor ahead (3-8d)
+            "parallel_to_ground_on_flight": beta_deg,
+            # on the flight: in line with the deck (lower would dig into the nosings behind)
+            "rear_horizontal": 0.0,
+        }
+        return table[name]
 
 
 @dataclass(frozen=True, slots=True)
@@ -90,6 +126,7 @@ class PlatformProfile:
     dwt_front: DWTCalibration = field(default_factory=DWTCalibration)
     dwt_rear: DWTCalibration = field(default_factory=DWTCalibration)
     stair_counter: StairCounterTuning = field(default_factory=StairCounterTuning)
+    flipper_poses: FlipperPoses = field(default_factory=FlipperPoses)  # thesis 3.2.4-3.2.7
     heading_median_window: int = 3  # thesis 2.3.3: 3 cycles, 0.15 s
     # Tolerances (thesis 3.2.4, 3.2.5, 4.2, 4.3).
     track_tolerance_deg: float = 1.0

@@ -1,0 +1,75 @@
+"""Sensor noise and scripted disturbances of the simulated stair world (issue 4)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+from ipd.ir_model import IRNoise
+
+
+@dataclass(frozen=True, slots=True)
+class SimNoise:
+    """Noise of every simulated sensor; ``SimNoise.none()`` is a clean world.
+
+    Compass figures are the TCM2-20's (thesis 2.3.3): 0.5 deg RMS level, 1 deg on an incline; the
+    incline figure applies once the chassis pitch exceeds ``compass_incline_deg``. IR noise is in
+    ADC counts (``ipd.ir_model``); spikes are single-sample random counts.
+    """
+
+    ir_sd_counts: float = 0.7
+    ir_spike_prob: float = 0.001
+    ir_update_jitter: float = 0.1
+    compass_sd_level_deg: float = 0.5
+    compass_sd_incline_deg: float = 1.0
+    compass_incline_deg: float = 5.0
+    tilt_sd_deg: float = 0.2  # TCM2 pitch and roll (engineering estimate)
+    dwt_sd_v: float = 0.005  # DWT wiper noise before the TLC545 (engineering estimate)
+
+    @classmethod
+    def none(cls) -> SimNoise:
+        return cls(0.0, 0.0, 0.0, 0.0, 0.0, 5.0, 0.0, 0.0)
+
+    def ir(self) -> IRNoise:
+        return IRNoise(self.ir_sd_counts, self.ir_spike_prob, self.ir_update_jitter)
+
+
+@dataclass(frozen=True, slots=True)
+class YawSlip:
+    """A heading kick of ``deg`` (+ clockwise) at time ``at_t`` or when the robot's front axle first
+    reaches nosing ``at_step`` (ground-truth step index); exactly one of the two."""
+
+    deg: float
+    at_t: float | None = None
+    at_step: int | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class LinearSlip:
+    """The robot slides ``steps`` steps down the flight (``steps * run`` inches along the axis) at
+    ``speed_in_s``, starting at ``at_t`` or when the front axle first reaches nosing ``at_step``.
+
+    Down the flight is backwards on an ascent, forwards on a descent. The slide is a motion, not a
+    jump, so the IR beams sweep the nosings they pass and the stair counter can see them. While it
+    lasts the tracks have no traction: commanded motion turns them (odometry) but moves nothing.
+    """
+
+    steps: float
+    at_t: float | None = None
+    at_step: int | None = None
+    speed_in_s: float = 6.0
+
+
+Device = Literal["ir", "dwt", "compass"]
+
+
+@dataclass(frozen=True, slots=True)
+class SensorDropout:
+    """``device`` ("ir", "dwt" or "compass") delivers nothing new from ``at_t`` for ``duration_s``."""
+
+    device: Device
+    at_t: float
+    duration_s: float
+
+
+Disturbance = YawSlip | LinearSlip | SensorDropout

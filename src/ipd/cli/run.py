@@ -1,0 +1,204 @@
+"""``ipd run``: the controller service, component 99 on a JAUS node over UDP.
+
+By default the robot is the simulated Andros on one fixed staircase (``--stairs``). The simulator
+places the robot when it is built, so the world is built for one direction: ``--start bottom`` (the
+default) puts the robot on the floor before the first riser, facing up the flight (Set Behavior 1,
+ascend); ``--start top`` on the top landing facing the edge (Set Behavior 2, descend). The
+controller is never told: as with a real robot, commanding a descent at the foot of the stairs is
+the operator's mistake (the tree looks for a landing edge that is not there).
+
+``--config FILE`` names the serial ports and the profile of a real robot instead.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import sys
+from pathlib import Path
+from typing import Any
+
+from ipd.cli import UsageError
+from ipd.config import ConfigError, ServiceConfig, load_config, parse_host_port
+
+DEFAULT_STAIRS = "7,11,12,0"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--config", metavar="FILE", help="TOML config for a real robot (serial ports, profile)")
+    p.add_argument(
+        "--stairs",
+        metavar="RISE,RUN,STEPS,HEADING",
+        default=DEFAULT_STAIRS,
+        help=f"the simulated staircase: rise and run (in), steps, heading (deg); default {DEFAULT_STAIRS}",
+    )
+    p.add_argument(
+        "--start",
+        choices=("bottom", "top"),
+        default="bottom",
+        help="simulated robot at the foot of the flight (to ascend) or on the top landing (to descend)",
+    )
+    p.add_argument("--seed", type=int, default=0, help="seed of the simulated sensors")
+    p.add_argument("--record", metavar="FILE", help="write a trace of every tick (JSON lines, docs/trace_format.md)")
+    p.add_argument("--trace-max-bytes", type=int, default=None, help="rotate the trace at this size")
+    p.add_argument("--bind", metavar="HOST:PORT", default=None, help="UDP address (default 127.0.0.1:3794)")
+    p.add_argument("--speed", type=float, default=1.0, help="simulation only: run the 20 Hz loop N times faster")
+    p.add_argument("--controller", choices=("thesis", "predictive"), default="predictive", help="halt controller")
+    p.add_argument("--print-address", action="store_true", help='print {"bound": "HOST:PORT"} once listening')
+    p.add_argument("--log", metavar="FILE", help="JSON log lines to FILE instead of stderr")
+    p.add_argument("--log-level", default="info", choices=("debug", "info", "warning", "error"))
+    p.add_argument(
+        "--dropout",
+        action="append",
+        default=[],
+        metavar="DEVICE@START+SECONDS",
+        help="simulation only: a sensor (ir, dwt, compass) goes silent at START for SECONDS (repeatable)",
+    )
+    p.add_argument("--max-ticks", type=int, default=None, help=argparse.SUPPRESS)
+
+
+def _stairs(text: str) -> Any:
+    from ipd.stair_geometry import StairParams
+
+    parts = text.split(",")
+    if len(parts) != 4:
+        raise UsageError(f"--stairs wants RISE,RUN,STEPS,HEADING, got {text!r}")
+    try:
+        rise, run, steps, heading = float(parts[0]), float(parts[1]), int(parts[2]), float(parts[3])
+    except ValueError:
+        raise UsageError(f"--stairs wants numbers, got {text!r}") from None
+    if not (rise > 0 and run > 0 and steps >= 1):
+        raise UsageError(f"--stairs: rise and run must be > 0 and steps >= 1, got {text!r}")
+    return StairParams(rise, run, steps, heading % 360.0)
+
+
+def _dropouts(specs: list[str]) -> list[Any]:
+    from ipd.hardware.sim import SensorDropout
+
+    out = []
+    for spec in specs:
+        try:
+            device, rest = spec.split("@")
+            start, duration = rest.split("+")
+            if device not in ("ir", "dwt", "compass"):
+                raise ValueError
+            out.append(SensorDropout(device, float(start), float(duration)))  # type: ignore[arg-type]
+        except ValueError:
+            raise UsageError(f"--dropout wants DEVICE@START+SECONDS (ir, dwt, compass), got {spec!r}") from None
+    return out
+
+
+def _real_hardware(config: ServiceConfig) -> Any:
+    from ipd.hardware.facade import SerialHardware
+
+    ports = config.serial
+    assert ports is not None
+    try:
+        return SerialHardware(
+            compass_port=ports.compass,
+            sensor_board_port=ports.sensor_board,
+            andros_port=ports.andros,
+            profile=config.profile,
+        )
+    except OSError as exc:
+        raise UsageError(f"cannot open the robot's serial ports: {exc}") from None
+
+
+def run(args: argparse.Namespace) -> int:
+    from jaus_codec import Address
+
+    from ipd.controller import Controller
+    from ipd.node import IPD
+    from ipd.profile import ANDROS
+    from ipd.service import Service, ServiceOptions, configure_logging
+    from ipd.trace import DEFAULT_MAX_BYTES, TraceWriter
+
+    config: ServiceConfig | None = None
+    if args.config:
+        try:
+            config = load_config(args.config)
+        except ConfigError as exc:
+            raise UsageError(str(exc)) from None
+        if config.serial is None:
+            raise UsageError(f"{args.config}: a real robot needs [serial] compass, sensor_board and andros")
+    bind = args.bind or (config.bind if config else "127.0.0.1:3794")
+    try:
+        host, port = parse_host_port(bind)
+    except ValueError as exc:
+        raise UsageError(f"--bind: {exc}") from None
+    if args.speed <= 0:
+        raise UsageError("--speed must be positive")
+    profile = config.profile if config else ANDROS
+
+    if config is None:
+        from ipd.hardware.sim import SimulatedRobot
+
+        params = _stairs(args.stairs)
+        direction = "ascend" if args.start == "bottom" else "descend"
+        hardware: Any = SimulatedRobot(
+            params, direction, profile, seed=args.seed, disturbances=_dropouts(args.dropout)
+        )
+        world: dict[str, Any] = {
+            "hardware": "sim",
+            "stairs": {"rise_in": params.rise_in, "run_in": params.run_in, "steps": params.steps},
+            "stair_heading_deg": params.heading_deg,
+            "start": args.start,
+            "seed": args.seed,
+            "dropouts": args.dropout,
+        }
+    else:
+        if args.dropout or args.speed != 1.0:
+            raise UsageError("--dropout and --speed apply to the simulated world only")
+        hardware = _real_hardware(config)
+        world = {"hardware": "serial", "ports": vars(config.serial) if hasattr(config.serial, "__dict__") else None}
+
+    address = Address(config.subsystem if config else 1, config.node if config else 1, IPD, config.instance if config else 1)
+    controller = Controller(profile, address, halt_controller=args.controller)
+
+    log_file = None
+    if args.log:
+        try:
+            log_file = open(args.log, "a", encoding="utf-8")  # noqa: SIM115
+        except OSError as exc:
+            raise UsageError(f"--log {args.log}: {exc.strerror}") from None
+    writer = configure_logging(log_file or sys.stderr, args.log_level)
+
+    trace = None
+    record = args.record or (config.trace_path if config else None)
+    if record:
+        max_bytes = args.trace_max_bytes or (config.trace_max_bytes if config else None) or DEFAULT_MAX_BYTES
+        try:
+            Path(record).parent.mkdir(parents=True, exist_ok=True)
+            trace = TraceWriter(
+                record,
+                header={
+                    "profile": profile.name,
+                    "tick_s": profile.tick_s,
+                    "address": str(address),
+                    "controller": args.controller,
+                    "virtual_time": config is None,
+                    **world,
+                },
+                max_bytes=max_bytes,
+            )
+        except OSError as exc:
+            raise UsageError(f"--record {record}: {exc.strerror}") from None
+
+    options = ServiceOptions(
+        host=host,
+        port=port,
+        virtual_time=config is None,
+        speed=args.speed,
+        print_address=args.print_address,
+        max_ticks=args.max_ticks,
+    )
+    service = Service(controller, hardware, options, trace)
+    try:
+        asyncio.run(service.run())
+    except OSError as exc:
+        raise UsageError(f"cannot bind {bind}: {exc.strerror or exc}") from None
+    finally:
+        writer.close()
+        if log_file:
+            log_file.close()
+    return 0

@@ -1,0 +1,95 @@
+"""``ipd stairs TRACE [--json]``: run the stair counter over a logged IR trace (issue 3).
+
+TRACE is a CSV with a header holding at least ``t`` (s), ``front_adc``, ``rear_adc`` (raw counts),
+one row per 20 Hz sample; other columns are ignored. ``--descend`` arms end of world (the landing
+edge counts as step 1). A bad file: one line naming the row and the problem, exit 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+
+from ipd.cli import UsageError
+from ipd.frames import SensorFrame
+from ipd.perception import Perception
+from ipd.profile import PROFILES
+
+REQUIRED = ("t", "front_adc", "rear_adc")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("trace", metavar="TRACE", help="CSV with columns t, front_adc, rear_adc")
+    parser.add_argument("--json", action="store_true", help="print one JSON summary as the last line")
+    parser.add_argument("--descend", action="store_true", help="descent: arm end of world")
+    parser.add_argument("--profile", default="andros", choices=sorted(PROFILES))
+
+
+def read_trace(path: str) -> list[tuple[float, int, int]]:
+    try:
+        fh = open(path, newline="")
+    except OSError as exc:
+        raise UsageError(f"{path}: {exc.strerror or exc}") from None
+    rows: list[tuple[float, int, int]] = []
+    with fh:
+        reader = csv.reader(fh)
+        try:
+            header = [h.strip() for h in next(reader)]
+        except StopIteration:
+            raise UsageError(f"{path}: empty file (no header row)") from None
+        except (csv.Error, UnicodeDecodeError) as exc:
+            raise UsageError(f"{path}: row 1: {exc}") from None
+        missing = [c for c in REQUIRED if c not in header]
+        if missing:
+            raise UsageError(f"{path}: row 1: header lacks column(s) {', '.join(missing)}")
+        idx = [header.index(c) for c in REQUIRED]
+        last_t = -math.inf
+        row_no = 1
+        try:
+            for row_no, row in enumerate(reader, start=2):
+                if not row:
+                    continue
+                try:
+                    t, f, r = (row[i].strip() for i in idx)
+                except IndexError:
+                    raise UsageError(f"{path}: row {row_no}: too few columns") from None
+                try:
+                    tv = float(t)
+                    fv, rv = int(float(f)), int(float(r))
+                except ValueError:
+                    raise UsageError(f"{path}: row {row_no}: not a number in t/front_adc/rear_adc") from None
+                if not math.isfinite(tv) or tv < last_t:
+                    raise UsageError(f"{path}: row {row_no}: t must be finite and non-decreasing")
+                if not (0 <= fv <= 255 and 0 <= rv <= 255) or fv != float(f) or rv != float(r):
+                    raise UsageError(f"{path}: row {row_no}: ADC counts must be integers 0..255")
+                last_t = tv
+                rows.append((tv, fv, rv))
+        except (csv.Error, UnicodeDecodeError) as exc:
+            raise UsageError(f"{path}: row {row_no + 1}: {exc}") from None
+    if not rows:
+        raise UsageError(f"{path}: no data rows")
+    return rows
+
+
+def run(args: argparse.Namespace) -> int:
+    rows = read_trace(args.trace)
+    perception = Perception(PROFILES[args.profile])
+    perception.reset("descend" if args.descend else "ascend")
+    events = []
+    eow_t = None
+    for t, f, r in rows:
+        p = perception.update(SensorFrame(t, ir_front_adc=f, ir_rear_adc=r, ir_age_s=0.0))
+        if p.end_of_world and eow_t is None:
+            eow_t = t
+        if p.step_event:
+            events.append({"t": t, "delta": p.step_event, "count": p.step_count})
+            if not args.json:
+                print(f"t={t:.3f}s  {p.step_event:+d}  count={p.step_count}")
+    count = events[-1]["count"] if events else 0
+    if args.json:
+        print(json.dumps({"count": count, "events": events, "end_of_world": eow_t, "samples": len(rows)}))
+    else:
+        print(f"count={count} samples={len(rows)} end_of_world={eow_t}")
+    return 0

@@ -1,0 +1,125 @@
+"""One tick of signal processing: a ``SensorFrame`` in, ``Percepts`` out (ARCHITECTURE.md, "One tick").
+
+Shared by the behaviour trees, the service and replay so the stair count, heading and end of world
+are computed in one place. Never raises on missing or stale values: they are carried as ``None``
+and named in ``stale``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+from ipd.calibration import gp2d12_distance_in
+from ipd.end_of_world import EndOfWorld
+from ipd.filters import HeadingMedian
+from ipd.frames import SensorFrame
+from ipd.profile import ANDROS, PlatformProfile
+from ipd.stair_counter import StairCounter
+
+
+@dataclass(frozen=True, slots=True)
+class Percepts:
+    t: float
+    heading_deg: float | None  # compass heading after the 3-element median (thesis 2.3.3)
+    pitch_deg: float | None
+    track_front_deg: float | None  # flipper angles from the DWTs (frame values)
+    track_rear_deg: float | None
+    ir_front_in: float | None
+    ir_rear_in: float | None
+    d2_front: float  # the thesis's second-difference signal per sensor (plots/dot), 0.0 before warm-up
+    d2_rear: float
+    step_count: int  # signed count since the last reset (front-first +1, rear-first -1)
+    step_event: int  # +1 / -1 / 0 counted on this tick
+    end_of_world: bool  # True from the tick the landing edge was detected (descent mode) onwards
+    stale: tuple[str, ...]  # devices ("ir", "dwt", "compass") older than their timeout, plus frame faults
+
+
+class Perception:
+    """The counter, end of world and heading median, fed once a 20 Hz tick."""
+
+    def __init__(self, profile: PlatformProfile = ANDROS) -> None:
+        self.profile = profile
+        tuning = profile.stair_counter
+        self.counter = StairCounter(tuning)
+        self.eow = EndOfWorld(tuning.eow_jump_in, tuning.median_window)
+        self.heading = HeadingMedian(profile.heading_median_window)
+        self._heading: float | None = None
+        self.mode: str | None = None
+        self._base = 0
+        self._eow_tick: int | None = None
+        self._absorb_until = -1
+
+    def reset(self, mode: Literal["ascend", "descend"] | None = None) -> None:
+        """Zero the count; "descend" arms end of world so the landing edge counts as step 1."""
+        self.mode = mode
+        self._base = self.counter.count
+        self._eow_tick = None
+        if mode == "descend":
+            self.eow.arm()
+        else:
+            self.eow.disarm()
+            self.eow.detected = False
+
+    def update(self, frame: SensorFrame) -> Percepts:
+        p = self.profile
+        faults = list(frame.faults)
+        stale = [
+            name
+            for name, age, limit in (
+                ("ir", frame.ir_age_s, p.ir_timeout_s),
+                ("dwt", frame.dwt_age_s, p.dwt_timeout_s),
+                ("compass", frame.compass_age_s, p.compass_timeout_s),
+            )
+            if not age <= limit
+        ]
+        ir_f, ir_r = frame.ir_front_in, frame.ir_rear_in
+        if frame.ir_fresh:
+            fa, ra = frame.ir_front_adc, frame.ir_rear_adc
+            if ir_f is None and fa is not None:
+                ir_f = gp2d12_distance_in(fa, p.gp2d12)
+            if ir_r is None and ra is not None:
+                ir_r = gp2d12_distance_in(ra, p.gp2d12)
+            event = self.counter.update(fa, ra)
+            edge = self.eow.update(ir_f)
+        else:
+            event, edge = 0, False
+        tick = self.counter.tick
+        event = self._descent(event, edge, tick)
+        if frame.compass_fresh and frame.heading_deg is not None:
+            h = self.heading.update(frame.heading_deg)
+            if h is not None:
+                self._heading = h
+        return Percepts(
+            t=frame.t,
+            heading_deg=self._heading if frame.heading_deg is not None else None,
+            pitch_deg=frame.pitch_deg,
+            track_front_deg=frame.track_front_deg,
+            track_rear_deg=frame.track_rear_deg,
+            ir_front_in=ir_f,
+            ir_rear_in=ir_r,
+            d2_front=self.counter.d2_front.value,
+            d2_rear=self.counter.d2_rear.value,
+            step_count=self.counter.count - self._base,
+            step_event=event,
+            end_of_world=self.eow.detected,
+            stale=tuple(stale + faults),
+        )
+
+    def _descent(self, event: int, edge: bool, tick: int) -> int:
+        """In descent the level landing counts nothing until the edge; the edge is step 1."""
+        if self.mode != "descend":
+            return event
+        if not self.eow.detected:
+            self._base += event  # nothing on the landing is a stair
+            return 0
+        if edge:
+            self.counter.credit(+1)
+            self._absorb_until = tick + self.profile.stair_counter.eow_pair_ticks
+            return +1
+        if event == 1 and tick <= self._absorb_until:
+            # The counter's own view of the landing edge, a tick or two late: already counted.
+            self._absorb_until = -1
+            self._base += 1
+            return 0
+        return event

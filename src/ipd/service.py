@@ -1,0 +1,261 @@
+"""The controller service: a JAUS node on UDP around the 20 Hz runner (``ipd run``).
+
+The network side is asyncio and does no deciding: each datagram is told apart by framing
+(OpenJAUS OPC ``JAUS01.0`` prefix, or a raw message), stamped with the controller's clock, and
+queued; the controller decodes it at the start of the next tick (so replay re-executes decoding
+too). Replies go back to the sender's address in the framing it used. SIGINT and SIGTERM stop the
+robot, close the trace and exit 0.
+
+Logging: structlog, one JSON object a line, to stderr or a file, through a queue drained by a
+writer thread, so a slow terminal or disk never stalls the tick.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import json
+import logging
+import queue
+import signal
+import sys
+import threading
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import IO, Any
+
+import structlog
+from jaus_codec.framing import OPC_PREFIX
+
+from ipd.controller import Controller, Inbound, Outbound
+from ipd.hardware.base import Hardware
+from ipd.runner import TickLoop, TickStats
+from ipd.trace import TraceWriter
+
+QUEUE_LIMIT = 10_000  # datagrams held between two ticks before new ones are dropped (and counted)
+
+
+# ------------------------------------------------------------------------------------------ logging
+class QueuedWriter:
+    """A file-like whose ``write`` only enqueues; a daemon thread does the blocking write."""
+
+    def __init__(self, stream: IO[str]) -> None:
+        self.stream = stream
+        self.dropped = 0
+        self._queue: queue.Queue[str | None] = queue.Queue(maxsize=100_000)
+        self._thread = threading.Thread(target=self._drain, name="ipd-log", daemon=True)
+        self._thread.start()
+
+    def write(self, text: str) -> int:
+        try:
+            self._queue.put_nowait(text)
+        except queue.Full:
+            self.dropped += 1
+        return len(text)
+
+    def flush(self) -> None:
+        pass
+
+    def _drain(self) -> None:
+        while (text := self._queue.get()) is not None:
+            try:
+                self.stream.write(text)
+                if self._queue.empty():
+                    self.stream.flush()
+            except (OSError, ValueError):
+                pass
+
+    def close(self, timeout: float = 2.0) -> None:
+        self._queue.put(None)
+        self._thread.join(timeout)
+        with contextlib.suppress(OSError, ValueError):
+            self.stream.flush()
+
+
+def configure_logging(stream: IO[str] | None = None, level: str = "info") -> QueuedWriter:
+    """structlog -> JSON lines through a :class:`QueuedWriter` (stderr by default)."""
+    writer = QueuedWriter(stream or sys.stderr)
+    structlog.configure(
+        processors=[
+            structlog.processors.add_log_level,
+            structlog.processors.TimeStamper(fmt="iso", utc=True, key="ts"),
+            structlog.processors.JSONRenderer(sort_keys=False, default=str),
+        ],
+        wrapper_class=structlog.make_filtering_bound_logger(getattr(logging, level.upper(), logging.INFO)),
+        logger_factory=structlog.WriteLoggerFactory(file=writer),  # type: ignore[arg-type]
+        cache_logger_on_first_use=False,
+    )
+    return writer
+
+
+_WARN_EVENTS = frozenset({"refused", "dropped", "failure", "preempted"})
+
+
+def log_event(event: dict[str, Any]) -> None:
+    """One controller event (state change, command accepted/refused, stage, step) as a log line."""
+    log = structlog.get_logger("ipd")
+    detail = dict(event)
+    kind = detail.pop("event")
+    (log.warning if kind in _WARN_EVENTS else log.info)(kind, **detail)
+
+
+# ------------------------------------------------------------------------------------ the datagrams
+def split_framing(datagram: bytes) -> tuple[str, bytes]:
+    """("opc", message) for an OpenJAUS OPC datagram, else ("raw", datagram)."""
+    if datagram[: len(OPC_PREFIX)] == OPC_PREFIX:
+        return "opc", datagram[len(OPC_PREFIX) :]
+    return "raw", datagram
+
+
+def peer_text(addr: Any) -> str:
+    host, port = addr[0], addr[1]
+    return f"[{host}]:{port}" if ":" in host else f"{host}:{port}"
+
+
+def parse_peer(peer: str) -> tuple[str, int]:
+    host, _, port = peer.rpartition(":")
+    return host.strip("[]"), int(port)
+
+
+class DatagramQueue:
+    """What the UDP side fills and the tick drains; bounded, overflow counted."""
+
+    def __init__(self, clock: Callable[[], float], limit: int = QUEUE_LIMIT) -> None:
+        self.clock = clock
+        self.limit = limit
+        self.items: deque[Inbound] = deque()
+        self.overflow = 0
+        self.received = 0
+
+    def put(self, datagram: bytes, addr: Any) -> None:
+        self.received += 1
+        if len(self.items) >= self.limit:
+            self.overflow += 1
+            return
+        framing, data = split_framing(datagram)
+        self.items.append(Inbound(self.clock(), data, peer_text(addr), framing))
+
+    def drain(self) -> list[Inbound]:
+        items = list(self.items)
+        self.items.clear()
+        return items
+
+
+class JausProtocol(asyncio.DatagramProtocol):
+    def __init__(self, inbox: DatagramQueue) -> None:
+        self.inbox = inbox
+        self.transport: asyncio.DatagramTransport | None = None
+        self.send_errors = 0
+
+    def connection_made(self, transport: asyncio.BaseTransport) -> None:
+        self.transport = transport  # type: ignore[assignment]
+
+    def datagram_received(self, data: bytes, addr: Any) -> None:
+        self.inbox.put(data, addr)
+
+    def error_received(self, exc: Exception) -> None:  # e.g. ICMP port unreachable from a gone OCU
+        self.send_errors += 1
+
+    def send(self, out: Outbound) -> None:
+        if self.transport is None:
+            return
+        datagram = OPC_PREFIX + out.data if out.framing == "opc" else out.data
+        try:
+            self.transport.sendto(datagram, parse_peer(out.peer))
+        except (OSError, ValueError):
+            self.send_errors += 1
+
+
+# ------------------------------------------------------------------------------------- the service
+@dataclass
+class ServiceOptions:
+    host: str = "127.0.0.1"
+    port: int = 3794
+    virtual_time: bool = True  # the simulated world: t = k * tick_s
+    speed: float = 1.0
+    print_address: bool = False
+    max_ticks: int | None = None
+
+
+class Service:
+    """Binds the UDP port, runs the tick loop, and shuts everything down in order."""
+
+    def __init__(
+        self,
+        controller: Controller,
+        hardware: Hardware,
+        options: ServiceOptions,
+        trace: TraceWriter | None = None,
+    ) -> None:
+        self.controller = controller
+        self.hardware = hardware
+        self.options = options
+        self.trace = trace
+        self.stop = asyncio.Event()
+        self.signal_name: str | None = None
+        self.loop_: TickLoop | None = None
+        self.protocol: JausProtocol | None = None
+
+    def _on_signal(self, name: str) -> None:
+        self.signal_name = name
+        self.stop.set()
+
+    async def run(self) -> TickStats:
+        log = structlog.get_logger("ipd")
+        loop = asyncio.get_running_loop()
+        tick = TickLoop(
+            self.controller,
+            self.hardware,
+            tick_s=self.controller.profile.tick_s,
+            virtual_time=self.options.virtual_time,
+            speed=self.options.speed,
+            record=self.trace.write if self.trace else None,
+            log=log_event,
+        )
+        self.loop_ = tick
+        inbox = DatagramQueue(tick.now)
+        tick.drain = inbox.drain
+        transport, protocol = await loop.create_datagram_endpoint(
+            lambda: JausProtocol(inbox), local_addr=(self.options.host, self.options.port)
+        )
+        self.protocol = protocol
+        tick.send = protocol.send
+        bound = peer_text(transport.get_extra_info("sockname"))
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            loop.add_signal_handler(sig, self._on_signal, sig.name)
+        log.info("listening", bind=bound, node=str(self.controller.node.ipd), speed=self.options.speed)
+        if self.options.print_address:
+            print(json.dumps({"bound": bound}), flush=True)
+        reason = "shutdown"
+        try:
+            stats = await tick.run(self.stop, self.options.max_ticks)
+            if self.signal_name:
+                reason = self.signal_name
+            elif not self.controller.shut_down:
+                reason = "max_ticks"
+        except Exception as exc:  # a bug must still stop the robot
+            reason = f"crash: {type(exc).__name__}: {exc}"
+            log.error("crash", error=repr(exc))
+            raise
+        finally:
+            tick.stop_robot()
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                loop.remove_signal_handler(sig)
+            transport.close()
+            if self.trace is not None:
+                self.trace.write({"kind": "end", "t": tick.t, "reason": reason, "ticks": tick.k})
+                self.trace.close()
+            with contextlib.suppress(Exception):
+                self.hardware.close()
+            summary = tick.stats.summary()
+            summary.pop("histogram")
+            log.info(
+                "stopped",
+                reason=reason,
+                queue_overflow=inbox.overflow,
+                send_errors=protocol.send_errors,
+                counters=dict(self.controller.counters),
+                **summary,
+            )
+        return stats

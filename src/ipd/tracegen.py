@@ -1,0 +1,361 @@
+"""Stair IR trace generator (thesis appendix B, issue 3): what the two GP2D12s read as a robot rides
+a staircase, with the true step events to score a counter against.
+
+The chassis is a rigid plank of ``chassis_length_in`` resting on the stair profile: its contact line
+is the edge of the upper convex hull of the profile (floor, nosings, landing) under its centre, taken
+over the plank's span. On the flight that is the stair line through the nosings (the robot rides
+on the nosings, appendix B's frame); at the foot and the top it gives the transitions (rear on the
+floor and front on a nosing; the tip over the apex when the centre passes the landing edge). Each
+sensor sits ``sensor_height_in`` above that line, 1 in apart (thesis 2.3.1), its beam
+perpendicular to the chassis (appendix B: gamma = 90 deg), ranged with ``Staircase.raycast`` and
+read through :class:`ipd.ir_model.GP2D12Model` (31.25 Hz refresh polled at 20 Hz, quantisation,
+Gaussian noise, spikes).
+
+A beam crossing a nosing it sees is a true crossing; the true step events follow from the
+crossings by the rule the thesis states (front first +1, rear first -1; a sensor going back over
+the nosing it alone crossed takes the step off), so a trace's ``count`` is what a perfect counter
+reports. Pure and seeded.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+
+from ipd.ir_model import GP2D12Model, IRNoise
+from ipd.profile import ANDROS, PlatformProfile
+from ipd.stair_geometry import Staircase
+
+Mode = Literal["flight", "ascend", "descend"]
+MAX_RANGE_IN = 40.0
+PITCH_RATE_DEG_PER_IN = 2.0
+
+
+@dataclass(frozen=True, slots=True)
+class TraceSpec:
+    """One run: the staircase, the sensor height, the motion programme, the noise, the seed."""
+
+    rise_in: float = 7.0
+    run_in: float = 11.0
+    steps: int = 6
+    sensor_height_in: float = 4.0
+    speed_in_s: float = 5.0
+    speed_variation: float = 0.3  # +- fraction, slowly varying
+    mode: Mode = "ascend"
+    stops: int = 0  # random stops of 0.5-2 s
+    stop_between: bool = False  # stop once with a nosing between the two sensors
+    reverse_between: bool = False  # ... and back off over it before going on
+    slips: tuple[int, ...] = ()  # slide back k steps, one entry per slip
+    noise_sd_counts: float = 0.7
+    spike_prob: float = 0.0
+    seed: int = 0
+
+
+@dataclass(frozen=True, slots=True)
+class TrueEvent:
+    t: float
+    delta: int
+    count: int
+
+
+@dataclass
+class Trace:
+    spec: TraceSpec
+    t: np.ndarray
+    front_adc: np.ndarray
+    rear_adc: np.ndarray
+    front_in: np.ndarray  # true beam distances
+    rear_in: np.ndarray
+    pitch_deg: np.ndarray
+    events: list[TrueEvent] = field(default_factory=list)
+    end_of_world_t: float | None = None  # descent: the front beam passing the landing edge
+
+    @property
+    def count(self) -> int:
+        return self.events[-1].count if self.events else 0
+
+    def rows(self) -> list[dict[str, float | int]]:
+        return [
+            {"t": round(float(t), 4), "front_adc": int(f), "rear_adc": int(r)}
+            for t, f, r in zip(self.t, self.front_adc, self.rear_adc, strict=True)
+        ]
+
+    def write_csv(self, path: str | Path) -> None:
+        """The ``ipd stairs`` format: header ``t,front_adc,rear_adc,front_in,rear_in,pitch_deg``."""
+        with open(path, "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(["t", "front_adc", "rear_adc", "front_in", "rear_in", "pitch_deg"])
+            for i in range(len(self.t)):
+                w.writerow(
+                    [
+                        f"{self.t[i]:.3f}",
+                        int(self.front_adc[i]),
+                        int(self.rear_adc[i]),
+                        f"{self.front_in[i]:.3f}",
+                        f"{self.rear_in[i]:.3f}",
+                        f"{self.pitch_deg[i]:.2f}",
+                    ]
+                )
+
+
+def _upper_hull(points: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    hull: list[tuple[float, float]] = []
+    for p in points:
+        while len(hull) >= 2:
+            (x1, z1), (x2, z2) = hull[-2], hull[-1]
+            if (x2 - x1) * (p[1] - z1) - (z2 - z1) * (p[0] - x1) >= 0:  # not a right turn
+                hull.pop()
+            else:
+                break
+        hull.append(p)
+    return hull
+
+
+def chassis_line(stairs: Staircase, xc: float, length: float) -> tuple[float, float]:
+    """(z at xc, pitch rad) of a plank of ``length`` centred over ``xc`` resting on the profile."""
+    (x1, z1), (x2, z2) = _support_edge(stairs, xc, length)
+    slope = (z2 - z1) / (x2 - x1)
+    return z1 + slope * (xc - x1), math.atan(slope)
+
+
+def _support_edge(stairs: Staircase, xc: float, length: float) -> tuple[tuple[float, float], ...]:
+    """The hull edge under ``xc`` (two support points)."""
+    xl, xr = xc - length / 2, xc + length / 2
+    pts = [(xl, stairs.height(xl))]
+    for k in range(1, stairs.steps + 1):
+        x = stairs.x0_in + (k - 1) * stairs.run_in
+        if xl < x < xr:
+            pts += [(x, (k - 1) * stairs.rise_in), (x, k * stairs.rise_in)]
+    pts.append((xr, stairs.height(xr)))
+    hull = _upper_hull(pts)
+    for a, b in zip(hull, hull[1:], strict=False):
+        if a[0] <= xc <= b[0] and b[0] > a[0]:
+            return a, b
+    return (xl, stairs.height(xc)), (xr, stairs.height(xc))  # pragma: no cover
+
+
+class _Sensor:
+    """Pose of one sensor on the chassis: ``offset`` along the chassis from its centre."""
+
+    def __init__(self, offset: float, height: float) -> None:
+        self.offset, self.height = offset, height
+
+    def ray(self, xc: float, zc: float, th: float) -> tuple[float, float, float, float]:
+        c, s = math.cos(th), math.sin(th)
+        fx, fz = xc + self.offset * c, zc + self.offset * s
+        return fx - self.height * s, fz + self.height * c, s, -c
+
+
+def _speed_factor(rng: np.random.Generator, var: float):
+    f1, f2 = rng.uniform(0.05, 0.3, 2)
+    p1, p2 = rng.uniform(0, 2 * math.pi, 2)
+
+    def factor(t: float) -> float:
+        return 1.0 + var * (0.6 * math.sin(2 * math.pi * f1 * t + p1) + 0.4 * math.sin(2 * math.pi * f2 * t + p2))
+
+    return factor
+
+
+def generate(spec: TraceSpec, profile: PlatformProfile = ANDROS) -> Trace:
+    """Simulate one run at the profile's tick rate; see the module docstring."""
+    rng = np.random.default_rng(spec.seed)
+    stairs = Staircase(spec.rise_in, spec.run_in, spec.steps, 0.0)
+    length = profile.chassis_length_in
+    half = length / 2
+    d = -1.0 if spec.mode == "descend" else 1.0
+    sensors = (
+        _Sensor(d * profile.ir_front_x_in, spec.sensor_height_in),
+        _Sensor(d * profile.ir_rear_x_in, spec.sensor_height_in),
+    )
+    x_top = stairs.landing_x_in
+    if spec.mode == "ascend":
+        xc, x_goal = -half - 6.0 - float(rng.uniform(0, 10)), x_top + half + 8.0
+    elif spec.mode == "descend":
+        xc, x_goal = x_top + half + 6.0 + float(rng.uniform(0, 10)), -half - 8.0
+    else:  # on the flight all the way: both plank ends on nosings
+        xc = half + spec.run_in + float(rng.uniform(0, spec.run_in))
+        # Start with the front beam in a pocket, so the first nosing is approached from afar.
+        beta = math.atan2(spec.rise_in, spec.run_in)
+        xf = xc + profile.ir_front_x_in * math.cos(beta)
+        xc += (0.6 * spec.run_in - xf % spec.run_in) % spec.run_in
+        x_goal = x_top - half - spec.run_in
+    noise = IRNoise(spec.noise_sd_counts, spec.spike_prob, 0.1)
+    models = [GP2D12Model(profile.gp2d12, noise, np.random.default_rng(rng.integers(1 << 32))) for _ in sensors]
+    factor = _speed_factor(rng, spec.speed_variation)
+    dt = profile.tick_s
+    step_h = spec.run_in  # horizontal length of one step
+    # The motion programme: random stop times, slips after given nosings.
+    n_nosings = spec.steps
+    stop_at = sorted(float(x) for x in rng.uniform(0.1, 0.9, spec.stops))  # fractions of the way
+    slip_after = sorted(int(j) for j in rng.choice(np.arange(2, 4), len(spec.slips)))
+    slips = list(zip(slip_after, spec.slips, strict=True))
+    between_at = int(rng.integers(1, max(2, n_nosings)))
+    x_start = xc
+    state, until, backing = "drive", 0.0, 0.0
+    t = 0.0
+    ts, fa, ra, fi, ri, pitch = [], [], [], [], [], []
+    sides: list[list[float] | None] = [None, None]
+    crossings: list[tuple[float, int, int]] = []  # (t, sensor 0/1, nosing)
+    front_nosings_crossed = 0
+    eow_t: float | None = None
+    prev_dist = [math.inf, math.inf]
+    th: float | None = None
+    tail = int(1.0 / dt)  # a second at rest at the end, so late detections are inside the trace
+    while tail > 0 and t < 600.0:
+        if (x_goal - xc) * d <= 0:
+            state, until, tail = "stop", math.inf, tail - 1
+        # The chassis pitch follows the hull's at most PITCH_RATE_DEG_PER_IN per inch travelled (the
+        # flippers lift it onto the first nosing and let it over the apex: the tilt is not a jump),
+        # pivoting on the support point behind the centre.
+        a, b = _support_edge(stairs, xc, length)
+        target = math.atan((b[1] - a[1]) / (b[0] - a[0]))
+        pivot = a if d > 0 else b  # the support behind the centre: the robot tips about it
+        if th is None:
+            th = target
+        else:
+            lim = math.radians(PITCH_RATE_DEG_PER_IN) * abs(xc - x_prev)
+            th += max(-lim, min(lim, target - th))
+        x_prev = xc
+        zc = pivot[1] + math.tan(th) * (xc - pivot[0])
+        ts.append(t)
+        pitch.append(math.degrees(th))
+        for i, sensor in enumerate(sensors):
+            px, pz, dx, dz = sensor.ray(xc, zc, th)
+            dist = stairs.raycast(px, pz, dx, dz, MAX_RANGE_IN)
+            counts = models[i].sample(t, dist)
+            (fa if i == 0 else ra).append(counts)
+            (fi if i == 0 else ri).append(dist if math.isfinite(dist) else MAX_RANGE_IN)
+            # Which side of the beam each nosing is on; a sign change is a crossing.
+            side = []
+            for k in range(1, n_nosings + 1):
+                nx, nz = stairs.nosing(k)
+                side.append((nx - px) * dz - (nz - pz) * dx)
+            old = sides[i]
+            if old is not None:
+                for k in range(n_nosings):
+                    if (old[k] < 0) != (side[k] < 0):
+                        nx, nz = stairs.nosing(k + 1)
+                        along = (nx - px) * dx + (nz - pz) * dz
+                        seen = min(abs(along - dist), abs(along - prev_dist[i]))
+                        if seen < 1.0:  # the beam sees that nosing (not occluded)
+                            w = old[k] / (old[k] - side[k]) if old[k] != side[k] else 1.0
+                            tc = t - dt + w * dt
+                            crossings.append((tc, i, k + 1))
+                            if i == 0:
+                                front_nosings_crossed += 1
+                                if spec.mode == "descend" and k + 1 == n_nosings and eow_t is None:
+                                    eow_t = tc
+            sides[i] = side
+            prev_dist[i] = dist
+        # Motion for the next tick.
+        v = spec.speed_in_s * factor(t)
+        done = abs(xc - x_start) / max(abs(x_goal - x_start), 1e-9)
+        if state == "drive":
+            if stop_at and done >= stop_at[0]:
+                stop_at.pop(0)
+                state, until = "stop", t + float(rng.uniform(0.5, 2.0))
+            elif spec.stop_between and between_at is not None and _between(crossings, between_at):
+                between_at = None
+                state, until = "stop", t + float(rng.uniform(0.5, 2.0))
+                backing = 0.4 * step_h if spec.reverse_between else 0.0
+            elif slips and front_nosings_crossed >= slips[0][0] and _mid_tread(crossings, dt, t, v, step_h):
+                _, k = slips.pop(0)
+                state, backing = "slip", k * step_h
+        if state == "stop":
+            v = 0.0
+            if t >= until:
+                state = "back" if backing > 0 else "drive"
+        elif state in ("slip", "back"):
+            v_back = 6.0 if state == "slip" else 2.5
+            move = min(v_back * dt, backing)
+            backing -= move
+            xc -= d * move * math.cos(th)
+            v = 0.0
+            if backing <= 1e-9:
+                state = "drive"
+        xc += d * v * dt * math.cos(th)
+        t += dt
+    events = true_events(crossings)
+    return Trace(
+        spec,
+        np.asarray(ts),
+        np.asarray(fa, dtype=np.int64),
+        np.asarray(ra, dtype=np.int64),
+        np.asarray(fi),
+        np.asarray(ri),
+        np.asarray(pitch),
+        events,
+        eow_t,
+    )
+
+
+def _between(crossings: list[tuple[float, int, int]], nosing_index: int) -> bool:
+    """True while the front has just crossed its ``nosing_index``-th nosing and the rear has not."""
+    fronts = [c for c in crossings if c[1] == 0]
+    if len(fronts) < nosing_index:
+        return False
+    last = crossings[-1]
+    return last[1] == 0 and len(fronts) == nosing_index
+
+
+def _mid_tread(crossings, dt, t, v, step_h) -> bool:
+    """Half a step past the last crossing: a slip starts from the middle of a tread."""
+    return bool(crossings) and v > 0 and (t - crossings[-1][0]) * v >= 0.5 * step_h
+
+
+def true_events(crossings: list[tuple[float, int, int]]) -> list[TrueEvent]:
+    """The thesis's rule applied to exact crossings (module docstring)."""
+    events: list[TrueEvent] = []
+    pending: int | None = None
+    count = 0
+    for tc, sensor, _k in sorted(crossings):
+        sign = 1 if sensor == 0 else -1
+        if pending is None:
+            pending, delta = sensor, sign
+        elif pending != sensor:
+            pending, delta = None, 0
+        else:
+            pending, delta = None, -sign
+        if delta:
+            count += delta
+            events.append(TrueEvent(tc, delta, count))
+    return events
+
+
+def random_spec(rng: np.random.Generator, mode: Mode | None = None, seed: int | None = None) -> TraceSpec:
+    """A draw from issue 3's envelope: rise 6-8.5, run 9-12, height 3-8, speed 2-8 in/s, stops,
+    stops with a nosing between the sensors, slips, noise and spikes."""
+    mode = mode or str(rng.choice(["flight", "ascend", "descend"]))  # type: ignore[assignment]
+    steps = int(rng.integers(8, 13)) if mode == "flight" else int(rng.integers(3, 9))
+    slips: tuple[int, ...] = ()
+    if mode != "descend" and rng.random() < 0.3 and steps >= 4:
+        slips = (int(rng.integers(1, 3)),)
+    between = bool(rng.random() < 0.3)
+    return TraceSpec(
+        rise_in=float(rng.uniform(6.0, 8.5)),
+        run_in=float(rng.uniform(9.0, 12.0)),
+        steps=steps,
+        sensor_height_in=float(rng.uniform(3.0, 8.0)),
+        speed_in_s=float(rng.uniform(2.0, 8.0)),
+        mode=mode,  # type: ignore[arg-type]
+        stops=int(rng.integers(0, 3)),
+        stop_between=between,
+        reverse_between=between and bool(rng.random() < 0.5),
+        slips=slips,
+        noise_sd_counts=float(rng.uniform(0.5, 1.0)),
+        spike_prob=float(rng.uniform(0.0, 0.01)),
+        seed=int(rng.integers(1 << 31)) if seed is None else seed,
+    )
+
+
+def envelope(n: int, seed: int = 0, mode: Mode | None = None) -> list[TraceSpec]:
+    rng = np.random.default_rng(seed)
+    return [random_spec(rng, mode) for _ in range(n)]
+
+
+__all__ = ["Trace", "TraceSpec", "TrueEvent", "chassis_line", "envelope", "generate", "random_spec", "replace"]

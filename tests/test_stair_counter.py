@@ -1,0 +1,90 @@
+from __future__ import annotations
+
+import pytest
+
+from ipd.profile import StairCounterTuning
+from ipd.stair_counter import SecondDifference, StairCounter, count_trace
+from ipd.tracegen import TraceSpec, envelope, generate
+
+
+def v_wave(n_steps: int, period: int = 30, lo: float = 60, hi: float = 160) -> list[float]:
+    """Counts over an ideal flight: rising to a nosing (max), falling into the pocket."""
+    out = []
+    for _ in range(n_steps):
+        out += [lo + (hi - lo) * i / (period // 2) for i in range(period // 2)]
+        out += [hi - (hi - lo) * i / (period // 2) for i in range(period // 2)]
+    return out
+
+
+def test_second_difference_is_negative_at_a_maximum_of_counts():
+    d2 = SecondDifference()
+    values = [d2.update(x) for x in [0, 10, 20, 30, 20, 10, 0, -10]]
+    assert min(values) < 0 and values.index(min(values)) in (4, 5, 6)
+
+
+def test_forward_is_front_first_and_backward_rear_first():
+    sig = v_wave(4)
+    lag = 3
+    fwd = count_trace(sig[lag:], sig[:-lag])  # rear sees the same profile `lag` samples later
+    assert [e.delta for e in fwd] == [1, 1, 1, 1]
+    back = count_trace(sig[:-lag], sig[lag:])
+    assert [e.delta for e in back] == [-1, -1, -1, -1]
+
+
+def test_stop_with_nosing_between_sensors_counts_once():
+    sig = v_wave(2)
+    lag = 3
+    front, rear = sig[lag:], sig[:-lag]
+    i = 15 + lag - lag + 1  # front just past its first maximum, rear not yet
+    front = front[:i] + [front[i]] * 40 + front[i:]
+    rear = rear[:i] + [rear[i]] * 40 + rear[i:]
+    assert sum(e.delta for e in count_trace(front, rear)) == 2
+
+
+def test_flat_noise_counts_nothing():
+    import numpy as np
+
+    rng = np.random.default_rng(0)
+    f = list(np.round(150 + rng.normal(0, 0.8, 2000)))
+    r = list(np.round(150 + rng.normal(0, 0.8, 2000)))
+    assert count_trace(f, r) == []
+
+
+def test_missing_samples_do_not_raise():
+    c = StairCounter(StairCounterTuning())
+    for x in [None, 100, None, 120]:
+        c.update(x, x)
+    assert c.count == 0
+
+
+@pytest.mark.parametrize("height", [3.0, 5.5, 8.0])
+@pytest.mark.parametrize("speed", [2.0, 8.0])
+def test_counts_a_flight_at_the_envelope_corners(height, speed):
+    tr = generate(TraceSpec(mode="flight", steps=12, sensor_height_in=height, speed_in_s=speed, spike_prob=0.01))
+    events = count_trace(list(tr.front_adc), list(tr.rear_adc))
+    assert tr.count >= 2
+    assert sum(e.delta for e in events) == tr.count
+
+
+def test_slip_back_takes_steps_off():
+    tr = generate(TraceSpec(mode="flight", steps=12, speed_in_s=4.0, slips=(2,), seed=5))
+    events = count_trace(list(tr.front_adc), list(tr.rear_adc))
+    assert [e.delta for e in tr.events].count(-1) == 2
+    assert [e.delta for e in events] == [e.delta for e in tr.events]
+
+
+def test_most_of_the_flight_envelope_is_counted_exactly():
+    specs = [s for s in envelope(12, seed=7, mode="flight") if not s.reverse_between]
+    ok = 0
+    for spec in specs:
+        tr = generate(spec)
+        ok += sum(e.delta for e in count_trace(list(tr.front_adc), list(tr.rear_adc))) == tr.count
+    assert ok >= 0.9 * len(specs)
+
+
+def test_detection_delay_is_near_the_thesis_five_cycles():
+    tr = generate(TraceSpec(mode="flight", steps=12, speed_in_s=5.0, seed=2))
+    events = count_trace(list(tr.front_adc), list(tr.rear_adc))
+    assert len(events) == len(tr.events)
+    delays = [e.tick * 0.05 - t.t for e, t in zip(events, tr.events, strict=True)]
+    assert all(0 < d <= 8 * 0.05 for d in delays)

@@ -1,0 +1,59 @@
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from ipd.stair_geometry import Staircase
+from ipd.tracegen import TraceSpec, chassis_line, generate, random_spec
+
+
+def test_seeded_and_deterministic():
+    a, b = generate(TraceSpec(seed=4)), generate(TraceSpec(seed=4))
+    assert np.array_equal(a.front_adc, b.front_adc) and a.events == b.events
+
+
+def test_on_the_flight_chassis_rests_on_the_nosings():
+    s = Staircase(7.0, 11.0, 10)
+    z, th = chassis_line(s, 50.0, 40.0)
+    assert math.degrees(th) == pytest.approx(math.degrees(math.atan2(7, 11)))
+    # the line through nosing 1 at pitch beta
+    x1, z1 = s.nosing(1)
+    assert z == pytest.approx(z1 + math.tan(th) * (50.0 - x1))
+
+
+def test_flight_distances_span_h_to_h_plus_pocket_depth():
+    h, rise, run = 5.0, 7.0, 11.0
+    tr = generate(TraceSpec(rise_in=rise, run_in=run, steps=12, mode="flight", sensor_height_in=h))
+    pocket = rise * run / math.hypot(rise, run)
+    assert min(tr.front_in) >= h - 1e-6 and min(tr.front_in) < h + 0.3
+    assert max(tr.front_in) <= h + pocket + 1e-6 and max(tr.front_in) > h + pocket - 0.5
+
+
+def test_ascent_counts_every_step_and_descent_sees_the_edge():
+    up = generate(TraceSpec(mode="ascend", steps=5))
+    assert up.count == 5 and all(e.delta == 1 for e in up.events)
+    down = generate(TraceSpec(mode="descend", steps=5))
+    assert down.count == 5 and down.end_of_world_t is not None
+
+
+def test_slip_in_truth():
+    tr = generate(TraceSpec(mode="flight", steps=12, slips=(1,), seed=1))
+    assert [e.delta for e in tr.events].count(-1) == 1
+
+
+def test_random_spec_stays_in_the_envelope():
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        s = random_spec(rng)
+        assert 6 <= s.rise_in <= 8.5 and 9 <= s.run_in <= 12 and 3 <= s.sensor_height_in <= 8
+        assert 2 <= s.speed_in_s <= 8
+
+
+def test_csv_round_trip(tmp_path):
+    tr = generate(TraceSpec(steps=3))
+    path = tmp_path / "t.csv"
+    tr.write_csv(path)
+    lines = path.read_text().splitlines()
+    assert lines[0].startswith("t,front_adc,rear_adc") and len(lines) == len(tr.t) + 1

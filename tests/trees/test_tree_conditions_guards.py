@@ -1,0 +1,137 @@
+"""Conditions and guards alone on a scripted blackboard."""
+
+from __future__ import annotations
+
+import pytest
+from py_trees.common import Status
+
+from ipd.trees.conditions import FindLandingEdge, IsProtocol, WaitForPitch, WaitForSteps
+from ipd.trees.guards import SkewAlignmentGuard, StairCounterGuard
+
+
+def test_is_protocol_follows_the_arbiter(board):
+    one, two = board.bind(IsProtocol("p1", 1)), board.bind(IsProtocol("p2", 2))
+    board.set("stair/protocol", 2)
+    assert board.tick(one) is Status.FAILURE
+    assert board.tick(two) is Status.SUCCESS
+
+
+def test_wait_for_two_steps(board):
+    node = board.bind(WaitForSteps("two", count=2))
+    board.set("counter/steps", 1)
+    assert board.tick(node, t=0.0) is Status.RUNNING
+    board.set("counter/steps", 2)
+    assert board.tick(node, t=1.0) is Status.SUCCESS
+
+
+@pytest.mark.parametrize(("from_end", "wanted"), [(0, 12), (2, 10)])
+def test_wait_for_last_and_third_to_last_step(board, from_end, wanted):
+    node = board.bind(WaitForSteps("w", from_end=from_end))
+    board.set("counter/steps", wanted - 1)
+    assert board.tick(node, t=0.0) is Status.RUNNING
+    assert node.wanted == wanted
+    board.set("counter/steps", wanted)
+    assert board.tick(node, t=0.1) is Status.SUCCESS
+
+
+def test_wait_for_steps_follows_a_count_that_goes_back(board):
+    node = board.bind(WaitForSteps("w", from_end=0))
+    board.set("counter/steps", 11)
+    assert board.tick(node, t=0.0) is Status.RUNNING
+    board.set("counter/steps", 9)  # slipped back two steps
+    assert board.tick(node, t=0.1) is Status.RUNNING
+    board.set("counter/steps", 12)
+    assert board.tick(node, t=0.2) is Status.SUCCESS
+
+
+def test_waits_fail_on_timeout(board):
+    node = board.bind(WaitForSteps("w", count=2, timeout_s=5.0))
+    assert board.tick(node, t=0.0) is Status.RUNNING
+    assert board.tick(node, t=5.5) is Status.FAILURE
+
+
+def test_find_landing_edge_by_end_of_world(board):
+    node = board.bind(FindLandingEdge("edge", timeout_s=30.0))
+    assert board.tick(node, t=0.0, end_of_world=False) is Status.RUNNING
+    assert board.tick(node, t=1.0, end_of_world=True) is Status.SUCCESS
+    node.stop(Status.INVALID)
+    assert board.tick(node, t=2.0) is Status.RUNNING
+    assert board.tick(node, t=40.0) is Status.FAILURE
+
+
+def test_wait_for_level_needs_the_pitch_held(board):
+    node = board.bind(WaitForPitch("level", "level", hold_s=0.5))
+    assert board.tick(node, t=0.0, pitch_deg=30.0) is Status.RUNNING
+    assert board.tick(node, t=0.1, pitch_deg=2.0) is Status.RUNNING
+    assert board.tick(node, t=0.3, pitch_deg=9.0) is Status.RUNNING  # not yet settled: restarts
+    assert board.tick(node, t=0.4, pitch_deg=1.0) is Status.RUNNING
+    assert board.tick(node, t=0.95, pitch_deg=-1.0) is Status.SUCCESS
+
+
+def test_wait_for_on_flight_is_nose_down_by_most_of_beta(board):
+    board.set("stair/pitch_deg", 30.0)
+    node = board.bind(WaitForPitch("on", "on_flight"))
+    assert board.tick(node, pitch_deg=-10.0) is Status.RUNNING
+    assert board.tick(node, pitch_deg=-25.0) is Status.SUCCESS
+
+
+def test_wait_for_pitch_fails_without_the_compass(board):
+    node = board.bind(WaitForPitch("level"))
+    assert board.tick(node, pitch_deg=None) is Status.RUNNING
+    assert board.tick(node, pitch_deg=None, stale=("compass",)) is Status.FAILURE
+
+
+def test_skew_guard_holds_inside_tolerance_and_turns_against_a_slip(board):
+    board.set("stair/heading_deg", 90.0)
+    node = board.bind(SkewAlignmentGuard("skew"))
+    assert board.tick(node, heading_deg=93.0) is Status.RUNNING
+    assert board.get("cmd/skew_turn_pct") == 0.0
+    assert board.tick(node, heading_deg=98.0) is Status.RUNNING  # slipped clockwise by 8
+    assert board.get("cmd/skew_turn_pct") == -15.0
+    assert board.tick(node, heading_deg=75.0) is Status.RUNNING  # counter-clockwise by 15
+    assert board.get("cmd/skew_turn_pct") == 25.0
+    assert node.max_skew_deg == pytest.approx(15.0)
+
+
+def test_skew_guard_never_touches_the_linear_command(board):
+    board.set("cmd/drive_pct", 40.0)
+    node = board.bind(SkewAlignmentGuard("skew"))
+    for h in (0.0, 8.0, 20.0, 340.0):
+        board.tick(node, heading_deg=h)
+        assert board.get("cmd/drive_pct") == 40.0
+        assert board.get("cmd/stop") is False
+
+
+def test_skew_guard_stops_and_fails_beyond_25(board):
+    node = board.bind(SkewAlignmentGuard("skew"))
+    assert board.tick(node, heading_deg=330.0) is Status.FAILURE  # -30 deg
+    assert board.get("cmd/stop") is True
+    assert board.get("cmd/skew_turn_pct") == 0.0
+
+
+def test_skew_guard_fails_safe_when_the_compass_is_silent(board):
+    node = board.bind(SkewAlignmentGuard("skew"))
+    assert board.tick(node, stale=("compass",)) is Status.FAILURE
+    assert board.get("cmd/stop") is True
+
+
+def test_skew_guard_terminated_mid_correction_stops_turning(board):
+    node = board.bind(SkewAlignmentGuard("skew"))
+    board.tick(node, heading_deg=12.0)
+    assert board.get("cmd/skew_turn_pct") != 0.0
+    node.stop(Status.INVALID)
+    assert board.get("cmd/skew_turn_pct") == 0.0
+
+
+def test_stair_counter_guard_publishes_the_signed_count(board):
+    node = board.bind(StairCounterGuard("counter"))
+    assert board.tick(node, step_count=3) is Status.RUNNING
+    assert board.get("counter/steps") == 3
+    assert board.tick(node, step_count=1) is Status.RUNNING
+    assert board.get("counter/steps") == 1
+
+
+def test_stair_counter_guard_fails_safe_when_the_ir_is_silent(board):
+    node = board.bind(StairCounterGuard("counter"))
+    assert board.tick(node, stale=("ir",)) is Status.FAILURE
+    assert board.get("cmd/stop") is True

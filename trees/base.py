@@ -1,0 +1,109 @@
+"""What every IPD behaviour shares: its blackboard keys under a namespace, the tick's Percepts, the
+command keys the runner merges into one ``ActuatorCommand``.
+
+Command keys (relative to the namespace; the runner merges them after each tick, ``runner.py``):
+
+* ``cmd/drive_pct``: propulsive linear X, written only by ``Drive`` (and zeroed by ``StopRobot``).
+* ``cmd/turn_pct``: rotational Z of the opening sequence's ``AlignPlatform``.
+* ``cmd/skew_turn_pct``: rotational Z of the skew alignment guard; it adds to ``cmd/turn_pct``.
+* ``cmd/front_track_pct`` / ``cmd/rear_track_pct``: flipper rates, written by ``MoveFlipper``.
+* ``cmd/stop``: a guard's stop; when True the runner outputs STOP whatever the other keys say.
+
+Each behaviour declares what it reads and writes (``READS`` / ``WRITES``) and gets a blackboard client
+with exactly that access when ``setup(namespace=...)`` runs (the runner calls it for the whole tree).
+"""
+
+from __future__ import annotations
+
+import typing
+
+import py_trees
+from py_trees.common import Access, Status
+
+from ipd.profile import ANDROS, PlatformProfile
+
+if typing.TYPE_CHECKING:  # the Percepts type lives in ipd.perception
+    from ipd.perception import Percepts
+
+DEFAULT_NAMESPACE = "ipd"
+
+PERCEPTS = "percepts"
+STAIR_HEADING = "stair/heading_deg"
+STAIR_STEPS = "stair/steps"
+STAIR_LENGTH = "stair/length_in"
+STAIR_PITCH = "stair/pitch_deg"
+STAIR_CRITICAL = "stair/critical_length_in"
+STAIR_PROTOCOL = "stair/protocol"
+COUNTER_STEPS = "counter/steps"
+SKEW_ERROR = "guard/skew_error_deg"
+SKEW_MAX = "guard/max_skew_deg"
+
+CMD_DRIVE = "cmd/drive_pct"
+CMD_TURN = "cmd/turn_pct"
+CMD_SKEW_TURN = "cmd/skew_turn_pct"
+CMD_FRONT = "cmd/front_track_pct"
+CMD_REAR = "cmd/rear_track_pct"
+CMD_STOP = "cmd/stop"
+COMMAND_KEYS = (CMD_DRIVE, CMD_TURN, CMD_SKEW_TURN, CMD_FRONT, CMD_REAR, CMD_STOP)
+TRACK_KEYS = {"front": CMD_FRONT, "rear": CMD_REAR}
+
+# Names of the devices in Percepts.stale (ipd.perception).
+COMPASS = "compass"
+DWT = "dwt"
+IR = "ir"
+
+
+def is_stale(percepts: Percepts, device: str) -> bool:
+    """True if ``device`` (or a sub-device such as ``dwt_front``) is past its timeout."""
+    return any(s == device or s.startswith(device) for s in percepts.stale)
+
+
+class IPDBehaviour(py_trees.behaviour.Behaviour):
+    """A py_trees behaviour with declared blackboard access under the runner's namespace."""
+
+    READS: tuple[str, ...] = (PERCEPTS,)
+    WRITES: tuple[str, ...] = ()
+
+    def __init__(self, name: str, profile: PlatformProfile = ANDROS) -> None:
+        super().__init__(name)
+        self.profile = profile
+        self.bb: py_trees.blackboard.Client | None = None
+        self.namespace = DEFAULT_NAMESPACE
+
+    def setup(self, **kwargs: typing.Any) -> None:
+        """Register this behaviour's keys under ``namespace`` (a kwarg of py_trees' setup)."""
+        self.namespace = str(kwargs.get("namespace", DEFAULT_NAMESPACE))
+        self.bb = self.attach_blackboard_client(name=self.name, namespace=self.namespace)
+        for key in self.READS:
+            if key not in self.WRITES:
+                self.bb.register_key(key=key, access=Access.READ)
+        for key in self.WRITES:
+            self.bb.register_key(key=key, access=Access.WRITE)
+
+    # -- helpers -------------------------------------------------------------------------------------
+    def _client(self) -> py_trees.blackboard.Client:
+        if self.bb is None:  # ticked without setup: bind to the default namespace
+            self.setup()
+        assert self.bb is not None
+        return self.bb
+
+    def read(self, key: str, default: typing.Any = None) -> typing.Any:
+        try:
+            return self._client().get(key)
+        except KeyError:
+            return default
+
+    def write(self, key: str, value: typing.Any) -> None:
+        self._client().set(key, value)
+
+    @property
+    def percepts(self) -> Percepts:
+        return self.read(PERCEPTS)
+
+    def fail(self, why: str) -> Status:
+        self.feedback_message = why
+        return Status.FAILURE
+
+    def extras(self) -> dict[str, typing.Any]:
+        """Node-specific values for the runner's snapshot (guards and counters override)."""
+        return {}

@@ -1,0 +1,308 @@
+"""Tree builders: plain functions that return a root, so each branch can be built and tested alone.
+
+Set Behavior (thesis fig. 3-4)::
+
+    Sequence "Set Behavior 1: ascend"
+      ComputeStairGeometry "Compute stair geometry"
+      AlignPlatform "Align platform"
+      Parallel "Stair task" (succeeds when the arbiter does; any failure fails it)
+        SkewAlignmentGuard "Skew alignment guard"
+        StairCounterGuard "Stair counter guard"
+        Selector "Protocol arbiter"
+          Sequence "Ascend protocol 1": IsProtocol(1), stages...
+          Sequence "Ascend protocol 2": IsProtocol(2), stages...
+
+Each protocol stage is a ``Stage`` (a Parallel carrying its number and name, for Report Behavior
+parameter 6): its actions (drive, flipper moves) and the wait that ends it (SPEC.md section 5).
+"""
+
+from __future__ import annotations
+
+import py_trees
+from ipd.trees.actions import AlignPlatform, ComputeStairGeometry, Drive, MoveFlipper, StopRobot
+from ipd.trees.conditions import FindLandingEdge, IsProtocol, WaitForPitch, WaitForSteps
+from ipd.trees.guards import SkewAlignmentGuard, StairCounterGuard
+from ipd.trees.halting import CONTROLLERS
+from py_trees.behaviour import Behaviour
+from py_trees.common import ParallelPolicy
+
+from ipd.profile import ANDROS, PlatformProfile
+from ipd.stair_geometry import StairParams
+
+ASCEND_PCT = 40.0
+"""Drive speed on the flight, percent of propulsive linear X (engineering choice: 3.2 in/s)."""
+DESCEND_PCT = 30.0
+EDGE_PCT = 20.0
+"""Creep towards the landing edge so the end of world stops the robot before it tips."""
+CLEAR_IN = 40.0
+"""Drive this far past the level point: half the chassis plus a flipper plus 4 in, so the whole body,
+flipper tips included, is off the flight (on the landing or the floor)."""
+
+
+class Stage(py_trees.composites.Parallel):
+    """One protocol stage: its actions in parallel, ended by ``until`` (or when all actions succeed)."""
+
+    def __init__(self, number: int, name: str, children: list[Behaviour], until: Behaviour | None = None):
+        policy = (
+            ParallelPolicy.SuccessOnSelected([until], synchronise=True)
+            if until is not None
+            else ParallelPolicy.SuccessOnAll(synchronise=True)
+        )
+        super().__init__(name, policy, children)
+        self.stage_number = number
+        self.stage_name = name
+
+
+def _check(controller: str) -> None:
+    if controller not in CONTROLLERS:
+        raise ValueError(f"unknown controller {controller!r} (expected one of {', '.join(CONTROLLERS)})")
+
+
+def _flip(tag: str, track: str, pose: str, profile: PlatformProfile, controller: str) -> MoveFlipper:
+    return MoveFlipper(f"{tag} {track} tracks {pose.replace('_', ' ')}", track, pose, profile, controller)
+
+
+def ascend_protocol_1(profile: PlatformProfile = ANDROS, controller: str = "predictive") -> Behaviour:
+    """Ascend protocol 1 (thesis 3.2.4): front tracks to beta; drive up past the last step onto the
+    landing (with the catch over the apex of ``_over_the_apex``)."""
+    t = "A1"
+    front_beta = _flip(t, "front", "aligned_with_beta", profile, controller)
+    return py_trees.composites.Sequence(
+        "Ascend protocol 1",
+        memory=True,
+        children=[
+            IsProtocol(f"{t} protocol 1?", 1, profile),
+            Stage(1, f"{t}.1 front tracks aligned with beta", [front_beta]),
+            _drive_until(t, 2, "drive up to the last step", ASCEND_PCT, profile, [_last_step(t, profile)]),
+            *_over_the_apex(t, 3, profile, controller),
+            _clear(t, 5, "clear of the edge", ASCEND_PCT, profile),
+            Stage(6, f"{t}.6 stop", [StopRobot(f"{t} stop", profile)]),
+        ],
+    )
+
+
+def ascend_protocol_2(profile: PlatformProfile = ANDROS, controller: str = "predictive") -> Behaviour:
+    """Ascend protocol 2 (thesis 3.2.5): front tracks to beta and rear parallel to the ground; drive up;
+    after 2 steps front tracks parallel with the stair line; at the last step front tracks down to catch
+    the robot over the apex."""
+    t = "A2"
+    prepare = [
+        _flip(t, "front", "aligned_with_beta", profile, controller),
+        _flip(t, "rear", "parallel_to_ground", profile, controller),
+    ]
+    two_steps = WaitForSteps(f"{t} two steps", count=2, profile=profile)
+    in_line = [_flip(t, "front", "parallel_with_stair_line", profile, controller)]
+    return py_trees.composites.Sequence(
+        "Ascend protocol 2",
+        memory=True,
+        children=[
+            IsProtocol(f"{t} protocol 2?", 2, profile),
+            Stage(1, f"{t}.1 front tracks to beta, rear parallel to the ground", prepare),
+            _drive_until(t, 2, "drive up two steps", ASCEND_PCT, profile, [two_steps]),
+            _drive_until(
+                t,
+                3,
+                "front tracks parallel with the stair line",
+                ASCEND_PCT,
+                profile,
+                [_last_step(t, profile)],
+                in_line,
+            ),
+            *_over_the_apex(t, 4, profile, controller),
+            _clear(t, 6, "clear of the edge", ASCEND_PCT, profile),
+            Stage(7, f"{t}.7 stop", [StopRobot(f"{t} stop", profile)]),
+        ],
+    )
+
+
+def descend_protocol_1(profile: PlatformProfile = ANDROS, controller: str = "predictive") -> Behaviour:
+    """Descend protocol 1 (thesis 3.2.6): drive to the edge; front tracks down to catch; drive over the
+    edge with the front tracks parallel to the ground; on the floor, drive away."""
+    t = "D1"
+    catch = [_flip(t, "front", "down_to_catch", profile, controller)]
+    level_front = [_flip(t, "front", "parallel_to_ground_on_flight", profile, controller)]
+    on_flight = WaitForPitch(f"{t} on the flight", "on_flight", profile)
+    return py_trees.composites.Sequence(
+        "Descend protocol 1",
+        memory=True,
+        children=[
+            IsProtocol(f"{t} protocol 1?", 1, profile),
+            _drive_until(t, 1, "drive to the edge", EDGE_PCT, profile, [_edge(t, profile)]),
+            Stage(2, f"{t}.2 front tracks down to catch", catch),
+            _drive_until(t, 3, "drive over the edge", DESCEND_PCT, profile, [on_flight]),
+            _drive_until(
+                t, 4, "front tracks parallel to the ground, onto the floor", DESCEND_PCT, profile,
+                [_last_step(t, profile), _level(t, "floor", profile)], level_front,
+            ),
+            _clear(t, 5, "drive away", DESCEND_PCT, profile),
+            Stage(6, f"{t}.6 stop", [StopRobot(f"{t} stop", profile)]),
+        ],
+    )  # fmt: skip
+
+
+def descend_protocol_2(profile: PlatformProfile = ANDROS, controller: str = "predictive") -> Behaviour:
+    """Descend protocol 2 (thesis 3.2.7): drive to the edge (end of world); front tracks down to catch
+    and rear tracks down to rotate onto the stair plane; forward until the main tracks are on the
+    stairs; rear tracks horizontal; down to the third to last step; front tracks parallel to the
+    ground; drive off and away."""
+    t = "D2"
+    catch = [
+        _flip(t, "front", "down_to_catch", profile, controller),
+        _flip(t, "rear", "rear_down_to_rotate", profile, controller),
+    ]
+    on_flight = WaitForPitch(f"{t} on the flight", "on_flight", profile)
+    third_to_last = WaitForSteps(f"{t} third to last step", from_end=2, profile=profile)
+    rear_level = [_flip(t, "rear", "rear_horizontal", profile, controller)]
+    front_level = [_flip(t, "front", "parallel_to_ground_on_flight", profile, controller)]
+    return py_trees.composites.Sequence(
+        "Descend protocol 2",
+        memory=True,
+        children=[
+            IsProtocol(f"{t} protocol 2?", 2, profile),
+            _drive_until(t, 1, "drive to the edge", EDGE_PCT, profile, [_edge(t, profile)]),
+            Stage(2, f"{t}.2 front tracks down to catch, rear tracks down to rotate", catch),
+            _drive_until(t, 3, "forward until the main tracks are on the stairs", DESCEND_PCT, profile,
+                         [on_flight]),
+            _drive_until(
+                t, 4, "rear tracks horizontal, down to the third to last step", DESCEND_PCT, profile,
+                [third_to_last], rear_level,
+            ),
+            _drive_until(
+                t, 5, "front tracks parallel to the ground, onto the floor", DESCEND_PCT, profile,
+                [_last_step(t, profile), _level(t, "floor", profile)], front_level,
+            ),
+            _clear(t, 6, "drive off and away", DESCEND_PCT, profile),
+            Stage(7, f"{t}.7 stop", [StopRobot(f"{t} stop", profile)]),
+        ],
+    )  # fmt: skip
+
+
+def _edge(tag: str, profile: PlatformProfile) -> FindLandingEdge:
+    return FindLandingEdge(f"{tag} end of world", profile)
+
+
+def _last_step(tag: str, profile: PlatformProfile) -> WaitForSteps:
+    return WaitForSteps(f"{tag} last step", from_end=0, profile=profile)
+
+
+def _level(tag: str, where: str, profile: PlatformProfile) -> WaitForPitch:
+    return WaitForPitch(f"{tag} level on the {where}", "level", profile)
+
+
+def _clear(tag: str, number: int, what: str, pct: float, profile: PlatformProfile) -> Stage:
+    return Stage(
+        number, f"{tag}.{number} {what}", [Drive(f"{tag} {what}", pct, profile, distance_in=CLEAR_IN)]
+    )
+
+
+def _over_the_apex(tag: str, number: int, profile: PlatformProfile, controller: str) -> list[Behaviour]:
+    """Front tracks down to catch the robot as it passes the apex (thesis 3.2.5, fig. 3-7c), then,
+    beyond the thesis, front tracks back parallel to the ground once the body tips onto the landing,
+    so that it does not stand propped on its flipper tips."""
+    over = WaitForPitch(f"{tag} over the apex", "over_apex", profile, fraction=0.5)
+    catch = [_flip(tag, "front", "down_to_catch", profile, controller)]
+    flat = [_flip(tag, "front", "parallel_to_ground", profile, controller)]
+    return [
+        _drive_until(tag, number, "front tracks down to catch over the apex", ASCEND_PCT, profile,
+                     [over], catch),
+        _drive_until(
+            tag, number + 1, "front tracks parallel to the ground on the landing", ASCEND_PCT, profile,
+            [_level(tag, "landing", profile)], flat,
+        ),
+    ]  # fmt: skip
+
+
+def _drive_until(
+    tag: str,
+    number: int,
+    what: str,
+    pct: float,
+    profile: PlatformProfile,
+    waits: list[Behaviour],
+    actions: list[Behaviour] = (),  # type: ignore[assignment]
+) -> Stage:
+    """A stage that drives (plus ``actions``) until its waits have happened, in order."""
+    until = (
+        waits[0] if len(waits) == 1 else py_trees.composites.Sequence(f"{tag}.{number} until", True, waits)
+    )
+    drive = Drive(f"{tag}.{number} drive", pct, profile)
+    return Stage(number, f"{tag}.{number} {what}", [drive, *actions, until], until=until)
+
+
+def opening_sequence(params: StairParams, profile: PlatformProfile, controller: str) -> list[Behaviour]:
+    """Steps 1-2 of fig. 3-4: stair geometry, then align platform."""
+    return [
+        ComputeStairGeometry("Compute stair geometry", params, profile),
+        AlignPlatform("Align platform", profile, controller),
+    ]
+
+
+def stair_task(protocols: list[Behaviour], profile: PlatformProfile) -> py_trees.composites.Parallel:
+    """Steps 3-6 of fig. 3-4: the two guards beside the protocol arbiter; the arbiter's success ends
+    the parallel, any guard's failure fails it."""
+    arbiter = py_trees.composites.Selector("Protocol arbiter", memory=True, children=protocols)
+    return py_trees.composites.Parallel(
+        "Stair task",
+        ParallelPolicy.SuccessOnSelected([arbiter], synchronise=False),
+        [
+            SkewAlignmentGuard("Skew alignment guard", profile),
+            StairCounterGuard("Stair counter guard", profile),
+            arbiter,
+        ],
+    )
+
+
+def ascend_tree(
+    params: StairParams, profile: PlatformProfile = ANDROS, controller: str = "predictive"
+) -> Behaviour:
+    """Set Behavior 1: stair ascent (thesis 3.2.2-3.2.5)."""
+    _check(controller)
+    protocols = [ascend_protocol_1(profile, controller), ascend_protocol_2(profile, controller)]
+    return py_trees.composites.Sequence(
+        "Set Behavior 1: ascend",
+        memory=True,
+        children=[*opening_sequence(params, profile, controller), stair_task(protocols, profile)],
+    )
+
+
+def descend_tree(
+    params: StairParams, profile: PlatformProfile = ANDROS, controller: str = "predictive"
+) -> Behaviour:
+    """Set Behavior 2: stair descent (thesis 3.2.2, 3.2.3, 3.2.6, 3.2.7)."""
+    _check(controller)
+    protocols = [descend_protocol_1(profile, controller), descend_protocol_2(profile, controller)]
+    return py_trees.composites.Sequence(
+        "Set Behavior 2: descend",
+        memory=True,
+        children=[*opening_sequence(params, profile, controller), stair_task(protocols, profile)],
+    )
+
+
+def aux_actuator_tree(
+    front_deg: float | None,
+    rear_deg: float | None,
+    profile: PlatformProfile = ANDROS,
+    controller: str = "predictive",
+) -> Behaviour:
+    """Set Auxiliary Actuators (thesis 3.2.3, fig. 3-3): front track = aux 5, rear = aux 6, each to an
+    angle (degrees, flipper convention of ``ipd.profile``); succeeds when every given track is there."""
+    _check(controller)
+    children: list[Behaviour] = []
+    if front_deg is not None:
+        children.append(MoveFlipper("Aux 5: front track", "front", float(front_deg), profile, controller))
+    if rear_deg is not None:
+        children.append(MoveFlipper("Aux 6: rear track", "rear", float(rear_deg), profile, controller))
+    return py_trees.composites.Parallel(
+        "Set Auxiliary Actuators", ParallelPolicy.SuccessOnAll(synchronise=True), children
+    )
+
+
+def tree_for(
+    direction: str, params: StairParams, profile: PlatformProfile = ANDROS, controller: str = "predictive"
+) -> Behaviour:
+    """``ascend_tree`` or ``descend_tree`` by name."""
+    if direction == "ascend":
+        return ascend_tree(params, profile, controller)
+    if direction == "descend":
+        return descend_tree(params, profile, controller)
+    raise ValueError(f"direction must be 'ascend' or 'descend', not {direction!r}")
