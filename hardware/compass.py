@@ -38,7 +38,9 @@ def _wrap(body: str) -> bytes:
     return b"$" + raw + b"*" + f"{checksum(raw):02X}".encode("ascii") + b"\r\n"
 
 
-def format_standard(heading_deg: float, pitch_deg: float, roll_deg: float, temp_c: float | None = None) -> bytes:
+def format_standard(
+    heading_deg: float, pitch_deg: float, roll_deg: float, temp_c: float | None = None
+) -> bytes:
     """One PNI standard sentence, 0.1 deg resolution (thesis 2.3.3), e.g. ``$C328.3P-2.1R1.5*hh``."""
     body = f"C{heading_deg % 360.0:.1f}P{pitch_deg:.1f}R{roll_deg:.1f}"
     if temp_c is not None:

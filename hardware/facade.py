@@ -33,7 +33,9 @@ class SerialConfig:
         from ipd.profile import PROFILES
 
         table = profiles or PROFILES
-        return cls(d.get("compass"), d.get("sensor_board"), d.get("andros"), table[d.get("profile", "andros")])
+        return cls(
+            d.get("compass"), d.get("sensor_board"), d.get("andros"), table[d.get("profile", "andros")]
+        )
 
 
 class SerialHardware:
@@ -42,7 +44,9 @@ class SerialHardware:
         self.profile = config.profile
         self.compass = TCM2Compass(config.compass_port) if config.compass_port else None
         self.board = SensorBoard(config.board_port) if config.board_port else None
-        self.andros = AndrosLink(config.andros_port, rate_hz=self.profile.link_rate_hz) if config.andros_port else None
+        self.andros = (
+            AndrosLink(config.andros_port, rate_hz=self.profile.link_rate_hz) if config.andros_port else None
+        )
         if self.compass:
             self.compass.start()
         if self.andros:
@@ -72,7 +76,10 @@ class SerialHardware:
         board_age = t - self._board_t if b else NEVER
         kw: dict = {}
         if b is not None:
-            dwt_f, dwt_r = adc_to_volts(b.dwt_front, p.dwt_front.vref), adc_to_volts(b.dwt_rear, p.dwt_rear.vref)
+            dwt_f, dwt_r = (
+                adc_to_volts(b.dwt_front, p.dwt_front.vref),
+                adc_to_volts(b.dwt_rear, p.dwt_rear.vref),
+            )
             kw = {
                 "ir_front_adc": b.ir_front,
                 "ir_rear_adc": b.ir_rear,

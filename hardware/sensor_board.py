@@ -54,7 +54,9 @@ class BoardFrame:
 
 def encode_frame(seq: int, ir_front: int, ir_rear: int, dwt_front: int, dwt_rear: int) -> bytes:
     """One frame; channel counts are clamped to 0..255, ``seq`` taken mod 256."""
-    payload = bytes([seq & 0xFF, *(max(0, min(255, int(v))) for v in (ir_front, ir_rear, dwt_front, dwt_rear))])
+    payload = bytes(
+        [seq & 0xFF, *(max(0, min(255, int(v))) for v in (ir_front, ir_rear, dwt_front, dwt_rear))]
+    )
     return SYNC + payload + bytes([crc8(payload)])
 
 

@@ -7,6 +7,8 @@ raised into the tick.
 
 from __future__ import annotations
 
+import contextlib
+
 import serial
 
 
@@ -54,8 +56,6 @@ class NonBlockingPort:
 
     def close(self) -> None:
         if self._port is not None:
-            try:
+            with contextlib.suppress(serial.SerialException, OSError):  # closing a dead port
                 self._port.close()
-            except (serial.SerialException, OSError):  # pragma: no cover - closing a dead port
-                pass
             self._port = None

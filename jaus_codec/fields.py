@@ -190,6 +190,7 @@ class Layout:
         self.mask = (1 << len(fields)) - 1 if presence else 0
         self._plans: dict[int, _Plan] = {}
         self._fixed = None if presence else _Plan(fields, "")
+        self._presence_of = self._compile_presence()
 
     def plan(self, pv: int) -> _Plan:
         plan = self._plans.get(pv)
@@ -200,11 +201,13 @@ class Layout:
 
     def presence_of(self, values: dict[str, object]) -> int:
         """Presence vector of the fields that are not None."""
-        pv = 0
-        for bit, name in enumerate(self.names):
-            if values[name] is not None:
-                pv |= 1 << bit
-        return pv
+        return self._presence_of(values)
+
+    def _compile_presence(self):
+        terms = " | ".join(f"(values[{name!r}] is not None) << {bit}" for bit, name in enumerate(self.names))
+        env: dict[str, object] = {}
+        exec(f"def presence_of(values):\n    return {terms or '0'}\n", env)  # names are constant field names
+        return env["presence_of"]
 
     # -- decoding ---------------------------------------------------------------------------------
     def decode(self, data: bytes, offset: int, out: dict[str, object]) -> None:
@@ -229,7 +232,7 @@ class Layout:
         """The data buffer for ``values``; for presence layouts ``pv`` (None: from the non-None fields)."""
         if self.presence:
             if pv is None:
-                pv = self.presence_of(values)
+                pv = self._presence_of(values)
             elif type(pv) is not int or pv < 0 or pv & ~self.mask:
                 raise EncodeError(f"presence_vector {pv!r}: only bits 0x{self.mask:X} are defined")
             plan = self._plans.get(pv) or self.plan(pv)

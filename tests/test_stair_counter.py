@@ -60,7 +60,9 @@ def test_missing_samples_do_not_raise():
 @pytest.mark.parametrize("height", [3.0, 5.5, 8.0])
 @pytest.mark.parametrize("speed", [2.0, 8.0])
 def test_counts_a_flight_at_the_envelope_corners(height, speed):
-    tr = generate(TraceSpec(mode="flight", steps=12, sensor_height_in=height, speed_in_s=speed, spike_prob=0.01))
+    tr = generate(
+        TraceSpec(mode="flight", steps=12, sensor_height_in=height, speed_in_s=speed, spike_prob=0.01)
+    )
     events = count_trace(list(tr.front_adc), list(tr.rear_adc))
     assert tr.count >= 2
     assert sum(e.delta for e in events) == tr.count

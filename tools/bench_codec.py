@@ -63,22 +63,21 @@ CASES = {
 
 
 def _rate(fn, arg, seconds: float) -> float:
-    """Calls per second of ``fn(arg)``, best of three runs of about ``seconds / 3`` each."""
+    """Calls per second of ``fn(arg)``: the best of many batches of 5000 calls over ``seconds``.
+
+    The best batch, not the mean, because the machine is shared: other load only slows batches down.
+    """
+    batch = 5000
     best = 0.0
-    batch = 2000
-    for _ in range(3):
-        count = 0
+    deadline = time.perf_counter() + seconds
+    while True:
         start = time.perf_counter()
-        deadline = start + seconds / 3
-        while True:
-            for _ in range(batch):
-                fn(arg)
-            count += batch
-            now = time.perf_counter()
-            if now >= deadline:
-                break
-        best = max(best, count / (now - start))
-    return best
+        for _ in range(batch):
+            fn(arg)
+        end = time.perf_counter()
+        best = max(best, batch / (end - start))
+        if end >= deadline:
+            return best
 
 
 def main(argv: list[str] | None = None) -> int:

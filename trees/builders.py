@@ -34,6 +34,8 @@ ASCEND_PCT = 40.0
 DESCEND_PCT = 30.0
 EDGE_PCT = 20.0
 """Creep towards the landing edge so the end of world stops the robot before it tips."""
+D1_OVER_EDGE_FRACTION = 0.3
+"""Descend protocol 1: the body has tipped over the edge once nose-down by this fraction of beta."""
 CLEAR_IN = 40.0
 """Drive this far past the level point: half the chassis plus a flipper plus 4 in, so the whole body,
 flipper tips included, is off the flight (on the landing or the floor)."""
@@ -121,7 +123,8 @@ def descend_protocol_1(profile: PlatformProfile = ANDROS, controller: str = "pre
     t = "D1"
     catch = [_flip(t, "front", "down_to_catch", profile, controller)]
     level_front = [_flip(t, "front", "parallel_to_ground_on_flight", profile, controller)]
-    on_flight = WaitForPitch(f"{t} on the flight", "on_flight", profile)
+    # a short flight never pitches the body to beta: over the edge is a third of it (beyond the thesis)
+    on_flight = WaitForPitch(f"{t} over the edge", "on_flight", profile, fraction=D1_OVER_EDGE_FRACTION)
     return py_trees.composites.Sequence(
         "Descend protocol 1",
         memory=True,
@@ -132,7 +135,7 @@ def descend_protocol_1(profile: PlatformProfile = ANDROS, controller: str = "pre
             _drive_until(t, 3, "drive over the edge", DESCEND_PCT, profile, [on_flight]),
             _drive_until(
                 t, 4, "front tracks parallel to the ground, onto the floor", DESCEND_PCT, profile,
-                [_last_step(t, profile), _level(t, "floor", profile)], level_front,
+                [_last_step(t, profile), _level(t, "floor", profile)], level_front, finish_actions=True,
             ),
             _clear(t, 5, "drive away", DESCEND_PCT, profile),
             Stage(6, f"{t}.6 stop", [StopRobot(f"{t} stop", profile)]),
@@ -169,7 +172,7 @@ def descend_protocol_2(profile: PlatformProfile = ANDROS, controller: str = "pre
             ),
             _drive_until(
                 t, 5, "front tracks parallel to the ground, onto the floor", DESCEND_PCT, profile,
-                [_last_step(t, profile), _level(t, "floor", profile)], front_level,
+                [_last_step(t, profile), _level(t, "floor", profile)], front_level, finish_actions=True,
             ),
             _clear(t, 6, "drive off and away", DESCEND_PCT, profile),
             Stage(7, f"{t}.7 stop", [StopRobot(f"{t} stop", profile)]),
@@ -207,7 +210,7 @@ def _over_the_apex(tag: str, number: int, profile: PlatformProfile, controller: 
                      [over], catch),
         _drive_until(
             tag, number + 1, "front tracks parallel to the ground on the landing", ASCEND_PCT, profile,
-            [_level(tag, "landing", profile)], flat,
+            [_level(tag, "landing", profile)], flat, finish_actions=True,
         ),
     ]  # fmt: skip
 
@@ -220,13 +223,18 @@ def _drive_until(
     profile: PlatformProfile,
     waits: list[Behaviour],
     actions: list[Behaviour] = (),  # type: ignore[assignment]
+    finish_actions: bool = False,
 ) -> Stage:
-    """A stage that drives (plus ``actions``) until its waits have happened, in order."""
+    """A stage that drives (plus ``actions``) until its waits have happened, in order, and, with
+    ``finish_actions``, its actions have finished too (else the stage's end cuts them short)."""
     until = (
         waits[0] if len(waits) == 1 else py_trees.composites.Sequence(f"{tag}.{number} until", True, waits)
     )
     drive = Drive(f"{tag}.{number} drive", pct, profile)
-    return Stage(number, f"{tag}.{number} {what}", [drive, *actions, until], until=until)
+    stage = Stage(number, f"{tag}.{number} {what}", [drive, *actions, until], until=until)
+    if finish_actions:
+        stage.policy = ParallelPolicy.SuccessOnSelected([*actions, until], synchronise=True)
+    return stage
 
 
 def opening_sequence(params: StairParams, profile: PlatformProfile, controller: str) -> list[Behaviour]:

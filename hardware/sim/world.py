@@ -135,14 +135,15 @@ class SimulatedRobot:
         self.link = ActuationLink(profile.link_rate_hz, profile.actuation_lag_s)
         half = profile.chassis_length_in / 2.0
         self._half = half
-        if self.facing == 1:
-            self._s = -start_offset_in - half
-        else:
-            self._s = -(self.stair.landing_x_in + start_offset_in + half)
+        # The front axle's travel coordinate; the centre sits half a chassis behind it, horizontally.
+        front_s = -start_offset_in if self.facing == 1 else -(self.stair.landing_x_in + start_offset_in)
         self._heading = float(params.heading_deg if start_heading_deg is None else start_heading_deg) % 360.0
         self._phi_f = min(max(start_front_flipper_deg, profile.flipper_min_deg), profile.flipper_max_deg)
         self._phi_r = min(max(start_rear_flipper_deg, profile.flipper_min_deg), profile.flipper_max_deg)
-        self._theta, self._zc = self.body.rest(self._s, 0.0, self._phi_f, self._phi_r)
+        self._theta = 0.0
+        for _ in range(8):  # the start pose may be on the flight: find the pitch and centre together
+            self._s = front_s - half * math.cos(self._theta)
+            self._theta, self._zc = self.body.rest(self._s, self._theta, self._phi_f, self._phi_r)
         self._rested = (self._s, self._phi_f, self._phi_r)
         self._truth: GroundTruth | None = None
         self._t = 0.0

@@ -474,6 +474,9 @@ class Controller:
         self.teleop = STOP
         self.lifecycle.fire(trigger[kind])  # exits a running leaf first: its tree is halted
         if mode is not None:
+            # A fresh signal chain for each behaviour, exactly as ``ipd sim`` starts one: filter and
+            # counter state from a long idle spell must not leak into the count.
+            self.perception = Perception(self.profile)
             self.perception.reset(mode)
         self.running = _RunningBehaviour(kind, BehaviorRunner(root, self.profile, self.namespace), params)
         self._last_steps, self._last_stage = None, None

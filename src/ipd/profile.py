@@ -62,7 +62,7 @@ class StairCounterTuning:
     median_window: int = 3
     # issue 3 (docs/stair_counter.md): a nosing is a maximum of the median-filtered ADC count that
     # the signal then falls ``prominence_counts`` below (hysteresis).
-    prominence_counts: float = 4.0  # ~6 sd of the filtered noise; tools/measure_counter.py
+    prominence_counts: float = 5.0  # ~7 sd of the filtered noise; tools/measure_counter.py
     # End of world (thesis 2.3.1): the level reading jumps by more than this (rise >= 6 in, issue 3).
     eow_jump_in: float = 2.5
     eow_pair_ticks: int = 10  # a counter event this close to the landing edge is the edge itself

@@ -18,6 +18,7 @@ import json
 import logging
 import queue
 import signal
+import socket
 import sys
 import threading
 from collections import deque
@@ -33,6 +34,7 @@ from ipd.hardware.base import Hardware
 from ipd.runner import TickLoop, TickStats
 from ipd.trace import TraceWriter
 
+RECEIVE_BUFFER_BYTES = 4 * 1024 * 1024
 QUEUE_LIMIT = 10_000  # datagrams held between two ticks before new ones are dropped (and counted)
 
 
@@ -220,6 +222,9 @@ class Service:
             lambda: JausProtocol(inbox), local_addr=(self.options.host, self.options.port)
         )
         self.protocol = protocol
+        sock = transport.get_extra_info("socket")
+        with contextlib.suppress(OSError, AttributeError):  # absorb bursts between ticks (capped by rmem_max)
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, RECEIVE_BUFFER_BYTES)
         tick.send = protocol.send
         bound = peer_text(transport.get_extra_info("sockname"))
         for sig in (signal.SIGINT, signal.SIGTERM):

@@ -76,7 +76,7 @@ def run_behavior(
     perception.reset(direction)
     runner = BehaviorRunner(tree_for(direction, params, profile, controller), profile, namespace)
     limit = default_max_time_s(params) if max_time_s is None else max_time_s
-    max_ticks = int(math.ceil(limit * profile.tick_hz))
+    max_ticks = math.ceil(limit * profile.tick_hz)
     k, t = 0, 0.0
     max_skew = 0.0
     p = None
@@ -90,12 +90,13 @@ def run_behavior(
         p = perception.update(frame)
         cmd = runner.tick(p)
         robot.write(cmd, t)
-        max_skew = max(max_skew, abs(robot.truth.skew_deg))
+        if runner.stage >= 1:  # the skew the guard is there for: after the opening alignment
+            max_skew = max(max_skew, abs(robot.truth.skew_deg))
         if observer is not None:
             observer(SimTick(k, t, frame, p, cmd, runner, robot))
         k += 1
         t = k / profile.tick_hz
-    settle_end = k + int(round(SETTLE_S * profile.tick_hz))
+    settle_end = k + round(SETTLE_S * profile.tick_hz)
     while k < settle_end:
         robot.read(t)
         robot.write(STOP, t)

@@ -25,7 +25,6 @@ from dataclasses import dataclass
 from ipd.filters import FirstDifference, MedianFilter
 from ipd.profile import StairCounterTuning
 
-
 REVERSAL_WAIT_TICKS = 3  # how long a nosing waits for the other sensor to reveal a reversal
 
 

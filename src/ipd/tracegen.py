@@ -20,6 +20,7 @@ reports. Pure and seeded.
 from __future__ import annotations
 
 import csv
+import itertools
 import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -133,7 +134,7 @@ def _support_edge(stairs: Staircase, xc: float, length: float) -> tuple[tuple[fl
             pts += [(x, (k - 1) * stairs.rise_in), (x, k * stairs.rise_in)]
     pts.append((xr, stairs.height(xr)))
     hull = _upper_hull(pts)
-    for a, b in zip(hull, hull[1:], strict=False):
+    for a, b in itertools.pairwise(hull):
         if a[0] <= xc <= b[0] and b[0] > a[0]:
             return a, b
     return (xl, stairs.height(xc)), (xr, stairs.height(xc))  # pragma: no cover
@@ -156,7 +157,9 @@ def _speed_factor(rng: np.random.Generator, var: float):
     p1, p2 = rng.uniform(0, 2 * math.pi, 2)
 
     def factor(t: float) -> float:
-        return 1.0 + var * (0.6 * math.sin(2 * math.pi * f1 * t + p1) + 0.4 * math.sin(2 * math.pi * f2 * t + p2))
+        return 1.0 + var * (
+            0.6 * math.sin(2 * math.pi * f1 * t + p1) + 0.4 * math.sin(2 * math.pi * f2 * t + p2)
+        )
 
     return factor
 
@@ -185,7 +188,9 @@ def generate(spec: TraceSpec, profile: PlatformProfile = ANDROS) -> Trace:
         xc += (0.6 * spec.run_in - xf % spec.run_in) % spec.run_in
         x_goal = x_top - half - spec.run_in
     noise = IRNoise(spec.noise_sd_counts, spec.spike_prob, 0.1)
-    models = [GP2D12Model(profile.gp2d12, noise, np.random.default_rng(rng.integers(1 << 32))) for _ in sensors]
+    models = [
+        GP2D12Model(profile.gp2d12, noise, np.random.default_rng(rng.integers(1 << 32))) for _ in sensors
+    ]
     factor = _speed_factor(rng, spec.speed_variation)
     dt = profile.tick_s
     step_h = spec.run_in  # horizontal length of one step
@@ -205,6 +210,7 @@ def generate(spec: TraceSpec, profile: PlatformProfile = ANDROS) -> Trace:
     eow_t: float | None = None
     prev_dist = [math.inf, math.inf]
     th: float | None = None
+    x_prev = xc
     tail = int(1.0 / dt)  # a second at rest at the end, so late detections are inside the trace
     while tail > 0 and t < 600.0:
         if (x_goal - xc) * d <= 0:
@@ -358,4 +364,13 @@ def envelope(n: int, seed: int = 0, mode: Mode | None = None) -> list[TraceSpec]
     return [random_spec(rng, mode) for _ in range(n)]
 
 
-__all__ = ["Trace", "TraceSpec", "TrueEvent", "chassis_line", "envelope", "generate", "random_spec", "replace"]
+__all__ = [
+    "Trace",
+    "TraceSpec",
+    "TrueEvent",
+    "chassis_line",
+    "envelope",
+    "generate",
+    "random_spec",
+    "replace",
+]

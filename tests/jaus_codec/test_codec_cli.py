@@ -89,3 +89,17 @@ def test_encode_bad_lines_keep_going() -> None:
 def test_usage_error_exit_2() -> None:
     result = _run()
     assert result.returncode == 2 and "Traceback" not in result.stderr
+
+
+def test_bench_prints_one_json_object() -> None:
+    result = subprocess.run(
+        [sys.executable, str(ROOT / "tools" / "bench_codec.py"), "--seconds", "0.05"],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=120,
+        check=True,
+    )
+    figures = json.loads(result.stdout)
+    for case in ("SetWrenchEffort", "ReportGlobalPose", "SetBehavior1"):
+        assert figures[case]["encode_per_s"] > 0 and figures[case]["decode_per_s"] > 0

@@ -87,7 +87,13 @@ def board() -> Board:
     b.set("stair/pitch_deg", 30.0)
     b.set("stair/steps", 12)
     b.set("counter/steps", 0)
-    for key in ("cmd/drive_pct", "cmd/turn_pct", "cmd/skew_turn_pct", "cmd/front_track_pct", "cmd/rear_track_pct"):
+    for key in (
+        "cmd/drive_pct",
+        "cmd/turn_pct",
+        "cmd/skew_turn_pct",
+        "cmd/front_track_pct",
+        "cmd/rear_track_pct",
+    ):
         b.set(key, 0.0)
     b.set("cmd/stop", False)
     return b

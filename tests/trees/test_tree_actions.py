@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import pytest
+from ipd.trees.actions import AlignPlatform, ComputeStairGeometry, Drive, MoveFlipper, StopRobot
 from py_trees.common import Status
 
 from ipd.profile import ANDROS
 from ipd.stair_geometry import StairParams
-from ipd.trees.actions import AlignPlatform, ComputeStairGeometry, Drive, MoveFlipper, StopRobot
 
 
 def test_compute_stair_geometry_writes_l_beta_and_protocol(board):
@@ -80,8 +80,9 @@ def test_move_flipper_raises_below_lowers_above_and_stops_around(board, controll
 def test_move_flipper_resolves_a_named_pose_from_beta(board):
     board.set("stair/pitch_deg", 30.0)
     node = board.bind(MoveFlipper("rear", "rear", "down_to_catch"))
-    assert board.tick(node, track_rear_deg=-30.0) is Status.SUCCESS
-    assert node.target_deg == pytest.approx(-30.0)
+    want = -(30.0 + ANDROS.flipper_poses.catch_extra_deg)
+    assert board.tick(node, track_rear_deg=want) is Status.SUCCESS
+    assert node.target_deg == pytest.approx(want)
 
 
 @pytest.mark.parametrize("percepts", [dict(stale=("dwt",)), dict(track_front_deg=None, stale=("dwt",))])

@@ -4,15 +4,14 @@ from __future__ import annotations
 
 import py_trees
 import pytest
+from conftest import make_percepts
+from ipd.trees.builders import Stage, ascend_tree, aux_actuator_tree, descend_tree
+from ipd.trees.runner import BehaviorRunner, walk
 from py_trees.common import ParallelPolicy, Status
 
 from ipd.frames import ActuatorCommand
 from ipd.profile import ANDROS
 from ipd.stair_geometry import StairParams
-from ipd.trees.builders import Stage, aux_actuator_tree, ascend_tree, descend_tree
-from ipd.trees.runner import BehaviorRunner, walk
-
-from conftest import make_percepts
 
 SHORT = StairParams(7.0, 11.0, 3, 0.0)
 LONG = StairParams(7.0, 11.0, 12, 0.0)
@@ -45,14 +44,16 @@ def stages(protocol):
 def test_ascend_protocol_stages_and_their_triggers():
     arbiter = ascend_tree(LONG).children[2].children[2]
     p1, p2 = arbiter.children
-    assert [n for n, _ in stages(p1)] == [1, 2, 3, 4, 5]
-    assert [n for n, _ in stages(p2)] == [1, 2, 3, 4, 5, 6]
+    assert [n for n, _ in stages(p1)] == [1, 2, 3, 4, 5, 6]
+    assert [n for n, _ in stages(p2)] == [1, 2, 3, 4, 5, 6, 7]
     s = {n: node for n, node in ((c.stage_number, c) for c in p2.children if isinstance(c, Stage))}
     assert {c.track for c in s[1].children} == {"front", "rear"}
     assert s[2].policy.children[0].count == 2  # after two steps
     assert s[3].policy.children[0].from_end == 0  # until the last step
     assert [c.target for c in s[3].children if hasattr(c, "track")] == ["parallel_with_stair_line"]
     assert [c.target for c in s[4].children if hasattr(c, "track")] == ["down_to_catch"]
+    assert [c.target for c in s[5].children if hasattr(c, "track")] == ["parallel_to_ground"]
+    assert s[5].policy.children[-1].mode == "level"  # ends level on the landing, flipper there too
 
 
 def test_descend_protocol_2_waits_for_the_third_to_last_step():

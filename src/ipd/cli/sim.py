@@ -1,0 +1,93 @@
+"""``ipd sim ascend|descend``: one whole behaviour in the simulated stair world.
+
+``--slip`` (repeatable) scripts a disturbance, triggered when the front axle reaches nosing STEP or,
+with ``@``, at time T seconds:
+
+* ``yaw:STEP:DEG`` / ``yaw@T:DEG``: a heading kick of DEG degrees (+ clockwise);
+* ``back:STEP:STEPS`` / ``back@T:STEPS``: a slide of STEPS steps down the flight.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from ipd.cli import UsageError
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("direction", choices=("ascend", "descend"))
+    parser.add_argument("--rise", type=float, required=True, help="rise of one step, in")
+    parser.add_argument("--run", type=float, required=True, help="run of one step, in")
+    parser.add_argument("--steps", type=int, required=True, help="number of steps")
+    parser.add_argument("--heading", type=float, required=True, help="stair heading, compass deg")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--slip", action="append", default=[], metavar="SPEC",
+        help="yaw:STEP:DEG, yaw@T:DEG, back:STEP:STEPS or back@T:STEPS (repeatable)",
+    )  # fmt: skip
+    parser.add_argument("--controller", choices=("thesis", "predictive"), default="predictive")
+    parser.add_argument("--start-heading", type=float, default=None, help="robot heading at start, deg")
+    parser.add_argument("--max-time", type=float, default=None, help="give up after this many sim seconds")
+    parser.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+
+
+def parse_slip(spec: str):
+    """One ``--slip`` spec -> a YawSlip or LinearSlip."""
+    from ipd.hardware.sim import LinearSlip, YawSlip
+
+    kind, sep, rest = spec.partition("@")
+    at_t = at_step = None
+    try:
+        if sep:
+            when, _, amount = rest.partition(":")
+            at_t = float(when)
+        else:
+            kind, when, amount = spec.split(":")
+            at_step = int(when)
+        value = float(amount)
+    except ValueError:
+        raise UsageError(
+            f"bad --slip {spec!r}: expected yaw:STEP:DEG, back:STEP:STEPS or KIND@T:AMOUNT"
+        ) from None
+    if kind == "yaw":
+        return YawSlip(value, at_t=at_t, at_step=at_step)
+    if kind == "back":
+        if value <= 0:
+            raise UsageError(f"bad --slip {spec!r}: STEPS must be positive")
+        return LinearSlip(value, at_t=at_t, at_step=at_step)
+    raise UsageError(f"bad --slip {spec!r}: kind must be 'yaw' or 'back'")
+
+
+def run(args: argparse.Namespace) -> int:
+    from ipd.simulate import run_behavior
+    from ipd.stair_geometry import StairParams
+
+    if args.steps < 1 or args.rise <= 0 or args.run <= 0:
+        raise UsageError("--rise and --run must be positive and --steps at least 1")
+    disturbances = [parse_slip(s) for s in args.slip]
+    params = StairParams(args.rise, args.run, args.steps, args.heading)
+    summary = run_behavior(
+        args.direction,
+        params,
+        seed=args.seed,
+        controller=args.controller,
+        disturbances=disturbances,
+        start_heading_deg=args.start_heading,
+        max_time_s=args.max_time,
+    )
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        s = summary
+        head = f"{s['direction']} {s['steps']} steps, protocol {s['protocol']}: {s['result']}"
+        print(f"{head} {s['reason']}".rstrip())
+        geo = f"L {s['stair_length_in']:.1f} in, beta {s['pitch_deg']:.1f} deg"
+        print(f"  {geo}, critical {s['critical_length_in']:.1f} in")
+        print(f"  steps counted {s['steps_counted']}, true {s['steps_true']}; last stage {s['stage_name']!r}")
+        print(
+            f"  heading error {s['final_heading_error_deg']:+.1f} deg, max skew {s['max_skew_deg']:.1f} deg"
+        )
+        print(f"  hazards: {', '.join(h['kind'] for h in s['hazards']) or 'none'}")
+        print(f"  {s['sim_time_s']:.1f} s simulated, {s['ticks']} ticks")
+    return 0 if summary["result"] == "SUCCESS" else 1

@@ -1,0 +1,218 @@
+"""The pure controller, in process: routing, refusals, safety, determinism (the premise of replay)."""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import replace
+
+import jaus_codec as jc
+import pytest
+
+from ipd.controller import Controller, Inbound
+from ipd.frames import STOP
+from ipd.hardware.sim import SimulatedRobot
+from ipd.profile import ANDROS
+from ipd.stair_geometry import StairParams
+
+OCU = jc.Address(2, 1, 40, 1)
+IPD = jc.Address(1, 1, 99, 1)
+PD = jc.Address(1, 1, 33, 1)
+PEER = "127.0.0.1:4000"
+STAIRS = StairParams(7, 11, 12, 0.0)
+
+
+def datagram(message, to=IPD, source=OCU, ack=1) -> Inbound:
+    return Inbound(0.0, jc.encode(message, destination=to, source=source, ack_nak=ack), PEER, "opc")
+
+
+def unknown_code(code: int = 0x7777) -> bytes:
+    """A well-formed message under a command code nobody defines."""
+    return jc.Header(command_code=code, destination=IPD, source=OCU, data_size=2).pack() + b"ab"
+
+
+def replies(result) -> list[tuple[jc.Header, jc.Message]]:
+    return [jc.decode(o.data) for o in result.outbox]
+
+
+def acks(result) -> dict[str, int]:
+    return {type(m).__name__: h.ack_nak for h, m in replies(result) if h.ack_nak in (2, 3)}
+
+
+class Bench:
+    """A controller on the simulated robot, ticked by hand."""
+
+    def __init__(self, direction: str = "ascend", seed: int = 0):
+        self.robot = SimulatedRobot(STAIRS, direction, ANDROS, seed=seed)
+        self.c = Controller()
+        self.k = 0
+
+    def tick(self, *inbox: Inbound, frame_edit=None):
+        t = self.k * 0.05
+        frame = self.robot.read(t)
+        if frame_edit:
+            frame = frame_edit(frame)
+        result = self.c.step(t, frame, list(inbox))
+        self.robot.write(result.command, t)
+        self.k += 1
+        return result
+
+    def control(self):
+        return self.tick(datagram(jc.RequestComponentControl(authority_code=6), ack=0))
+
+
+def set_behavior(n=1, **params):
+    values = {"parameter_1": 7, "parameter_2": 11, "parameter_3": 12, "parameter_5": 0.0, **params}
+    pv = sum(1 << (int(k[-1]) - 1) for k, v in values.items() if v is not None)
+    return jc.SetBehavior(behavior=n, presence_vector=pv, **values)
+
+
+def test_initialize_then_ready_and_control_needed():
+    b = Bench()
+    first = b.tick()
+    assert b.c.state == "Ready_Idle"
+    assert first.record["events"][0]["event"] == "state"
+    r = b.tick(datagram(jc.Standby()))
+    assert acks(r) == {"Standby": 2} and b.c.state == "Ready_Idle"
+    b.control()
+    r = b.tick(datagram(jc.Standby()))
+    assert acks(r) == {"Standby": 3} and b.c.state == "Standby"
+
+
+@pytest.mark.parametrize(
+    ("message", "reason"),
+    [
+        (set_behavior(3), "behaviour 3"),
+        (set_behavior(1, parameter_3=None), "parameter 3 is required"),
+        (set_behavior(1, parameter_1=0), "out of range"),
+        (jc.SetAuxiliaryActuators(presence_vector=1, aux_actuator_1=10.0), "aux actuator 1 is not present"),
+        (jc.SetAuxiliaryActuators(presence_vector=1 << 4, aux_actuator_5=math.radians(120)), "outside"),
+    ],
+)
+def test_refused_commands_say_why(message, reason):
+    b = Bench()
+    b.tick()
+    b.control()
+    r = b.tick(datagram(message))
+    refused = [e for e in r.record["events"] if e["event"] == "refused"]
+    assert len(refused) == 1 and reason in refused[0]["reason"]
+    assert b.c.state == "Ready_Idle"
+    assert next(iter(acks(r).values())) == 2
+
+
+def test_routing_and_malformed_are_counted_without_reply():
+    b = Bench()
+    b.tick()
+    good = jc.encode(jc.QueryComponentStatus(), destination=IPD, source=OCU)
+    inbox = [
+        Inbound(0.0, b"", PEER, "raw"),
+        Inbound(0.0, good[:10], PEER, "raw"),
+        Inbound(0.0, good[:-1] + b"\x00\x00", PEER, "raw"),
+        Inbound(0.0, jc.encode(jc.QueryComponentStatus(), destination=jc.Address(1, 1, 50, 1), source=OCU), PEER, "opc"),
+        Inbound(0.0, jc.encode(jc.QueryComponentStatus(), destination=jc.Address(9, 1, 99, 1), source=OCU), PEER, "opc"),
+        Inbound(0.0, unknown_code(), PEER, "opc"),
+        Inbound(0.0, good, PEER, "raw"),
+    ]
+    r = b.tick(*inbox)
+    counters = r.record["counters"]
+    assert counters["malformed"] == 3 and counters["unroutable"] == 2 and counters["unknown"] == 1
+    assert counters["datagrams"] == 7
+    assert [type(m).__name__ for _, m in replies(r)] == ["ReportComponentStatus"]
+    assert r.outbox[0].framing == "raw" and r.outbox[0].peer == PEER
+
+
+def test_status_reports_of_all_three_components():
+    b = Bench()
+    b.tick()
+    r = b.tick(*(datagram(jc.QueryComponentStatus(), to=jc.Address(1, 1, c, 1), ack=0) for c in (33, 38, 99)))
+    got = replies(r)
+    assert sorted(h.source.component for h, _ in got) == [33, 38, 99]
+    assert all(m.primary_status_code == 1 for _, m in got)
+
+
+def test_behaviour_runs_reports_progress_and_teleop_is_refused_meanwhile():
+    b = Bench()
+    b.tick()
+    b.control()
+    b.tick(datagram(jc.RequestComponentControl(authority_code=6), to=PD, ack=0))
+    r = b.tick(datagram(set_behavior(1)))
+    assert acks(r) == {"SetBehavior": 3} and b.c.state == "Ready_Executing_Behavior1"
+    moving = False
+    for _ in range(400):
+        r = b.tick()
+        moving |= not r.command.is_stop
+    assert moving
+    r = b.tick(datagram(jc.SetWrenchEffort(presence_vector=1, propulsive_linear_x=50.0), to=PD))
+    assert acks(r) == {"SetWrenchEffort": 2}
+    r = b.tick(datagram(jc.QueryBehavior(behavior=1), ack=0), datagram(jc.QueryBehavior(behavior=2), ack=0))
+    (_, one), (_, two) = replies(r)
+    assert one.presence_vector == 0b111111 and (one.parameter_1, one.parameter_3, one.parameter_5) == (7, 12, 0.0)
+    assert one.parameter_6 >= 1.0  # past the opening sequence
+    assert two.presence_vector == 0
+
+
+def test_teleop_when_idle_and_stopped_by_standby():
+    b = Bench()
+    b.tick()
+    b.tick(datagram(jc.RequestComponentControl(authority_code=6), to=PD, ack=0))
+    r = b.tick(datagram(jc.SetWrenchEffort(presence_vector=0b100001, propulsive_linear_x=30.0, propulsive_rotational_z=-10.0), to=PD))
+    assert acks(r) == {"SetWrenchEffort": 3}
+    assert r.command.linear_x_pct == pytest.approx(30.0, abs=0.01)  # scaled short on the wire
+    assert r.command.rotational_z_pct == pytest.approx(-10.0, abs=0.01)
+    b.control()
+    r = b.tick(datagram(jc.Standby()))
+    assert r.command == STOP
+
+
+def test_emergency_stops_on_the_tick_that_applies_it():
+    b = Bench()
+    b.tick()
+    b.control()
+    b.tick(datagram(set_behavior(1)))
+    for _ in range(100):
+        r = b.tick()
+    assert not r.command.is_stop
+    r = b.tick(datagram(jc.SetEmergency(emergency_code=1), source=jc.Address(7, 1, 40, 1)))  # not in control
+    assert r.command == STOP and b.c.state == "Emergency"
+    assert any(e["event"] == "halted" for e in r.record["events"])
+    assert b.tick().command == STOP
+
+
+def test_stale_sensor_fails_within_the_tick_and_reset_recovers():
+    b = Bench()
+    b.tick()
+    b.control()
+    b.tick(datagram(set_behavior(1)))
+    for _ in range(100):
+        b.tick()
+
+    def silent(frame):
+        return replace(frame, compass_age_s=1.0)
+
+    r = b.tick(frame_edit=silent)
+    assert r.command == STOP and b.c.state == "Failure"
+    r = b.tick(datagram(jc.Reset()), frame_edit=silent)
+    assert b.c.state == "Initialize" and r.command == STOP
+    b.tick()
+    assert b.c.state == "Ready_Idle"
+
+
+def test_device_fault_fails():
+    b = Bench()
+    b.tick()
+    b.tick(frame_edit=lambda f: replace(f, faults=("andros:closed",)))
+    assert b.c.state == "Failure"
+
+
+def test_same_inputs_same_records():
+    """Replay's premise: the controller is a function of (t, frame, inbox)."""
+
+    def run() -> list[str]:
+        b = Bench(seed=5)
+        out = [json.dumps(b.tick().record)]
+        out.append(json.dumps(b.control().record))
+        out.append(json.dumps(b.tick(datagram(set_behavior(1))).record))
+        out.extend(json.dumps(b.tick().record) for _ in range(300))
+        return out
+
+    assert run() == run()

@@ -1,0 +1,43 @@
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+from ipd.tracegen import TraceSpec, generate
+
+
+def ipd(*args):
+    return subprocess.run([sys.executable, "-m", "ipd", "stairs", *args], capture_output=True, text=True)
+
+
+def test_json_summary_counts_the_trace(tmp_path):
+    tr = generate(TraceSpec(mode="flight", steps=12, seed=3))
+    path = tmp_path / "trace.csv"
+    tr.write_csv(path)
+    out = ipd(str(path), "--json")
+    assert out.returncode == 0, out.stderr
+    summary = json.loads(out.stdout.strip().splitlines()[-1])
+    assert summary["count"] == tr.count and summary["end_of_world"] is None
+    assert [e["delta"] for e in summary["events"]] == [e.delta for e in tr.events]
+    assert set(summary["events"][0]) >= {"t", "delta", "count"}
+
+
+def test_descend_reports_end_of_world(tmp_path):
+    tr = generate(TraceSpec(mode="descend", steps=4, seed=1))
+    path = tmp_path / "d.csv"
+    tr.write_csv(path)
+    summary = json.loads(ipd(str(path), "--json", "--descend").stdout.strip().splitlines()[-1])
+    assert summary["end_of_world"] is not None and summary["events"][0]["delta"] == 1
+
+
+def test_bad_file_one_line_exit_2(tmp_path):
+    bad = tmp_path / "bad.csv"
+    bad.write_text("t,front_adc,rear_adc\n0.0,100,100\n0.05,abc,100\n")
+    out = ipd(str(bad))
+    assert out.returncode == 2 and "row 3" in out.stderr and len(out.stderr.strip().splitlines()) == 1
+    missing = ipd(str(tmp_path / "nope.csv"))
+    assert missing.returncode == 2 and "Traceback" not in missing.stderr
+    hdr = tmp_path / "h.csv"
+    hdr.write_text("time,a\n1,2\n")
+    assert ipd(str(hdr)).returncode == 2
