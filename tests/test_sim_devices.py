@@ -14,6 +14,7 @@ from pathlib import Path
 from ipd.hardware.andros_link import encode_control, encode_init
 from ipd.hardware.compass import CompassDecoder
 from ipd.hardware.sensor_board import BoardDecoder
+
 from ipd.frames import ActuatorCommand
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -40,7 +41,9 @@ def test_sim_devices_serves_three_ptys_and_obeys_the_link():
     try:
         info = json.loads(proc.stdout.readline())
         assert set(info) >= {"compass", "sensor_board", "andros_link"}
-        fds = {k: os.open(info[k], os.O_RDWR | os.O_NOCTTY) for k in ("compass", "sensor_board", "andros_link")}
+        fds = {
+            k: os.open(info[k], os.O_RDWR | os.O_NOCTTY) for k in ("compass", "sensor_board", "andros_link")
+        }
         compass, board = CompassDecoder(), BoardDecoder()
         first = compass.feed(read_for(fds["compass"], 0.5))
         frames = board.feed(read_for(fds["sensor_board"], 0.3))
@@ -59,6 +62,6 @@ def test_sim_devices_serves_three_ptys_and_obeys_the_link():
             os.close(fd)
     finally:
         proc.send_signal(signal.SIGTERM)
-        out, err = proc.communicate(timeout=10)
+        _, err = proc.communicate(timeout=10)
     assert proc.returncode == 0, err
     assert json.loads(err.strip().splitlines()[-1])["commands"] >= 8

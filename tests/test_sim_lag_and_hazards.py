@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import math
 
-from ipd.frames import STOP, ActuatorCommand
 from ipd.hardware.sim import SimNoise, SimulatedRobot, YawSlip
 from ipd.hardware.sim.scripted import ScriptedClimber, run, servo_pct
+
+from ipd.frames import STOP, ActuatorCommand
 from ipd.profile import ANDROS
 from ipd.stair_geometry import StairParams
 
@@ -98,7 +99,11 @@ def test_skew_over_25_deg_on_the_stairs_is_a_tip_over_risk():
     mid = -(FLIGHT.steps // 2) * FLIGHT.run_in
     for kick, expected in ((30.0, ["tip_over_risk"]), (-30.0, ["tip_over_risk"]), (20.0, [])):
         robot = SimulatedRobot(
-            FLIGHT, "ascend", noise=SimNoise.none(), start_offset_in=mid, disturbances=[YawSlip(kick, at_t=1.0)]
+            FLIGHT,
+            "ascend",
+            noise=SimNoise.none(),
+            start_offset_in=mid,
+            disturbances=[YawSlip(kick, at_t=1.0)],
         )
         drive(robot, lambda t, f: ActuatorCommand(20.0), 3.0)
         assert kinds(robot) == expected, kick

@@ -16,6 +16,7 @@ import time
 
 from ipd.hardware.sim import SimulatedRobot
 from ipd.hardware.sim.scripted import ScriptedClimber, run
+
 from ipd.stair_geometry import StairParams
 
 

@@ -13,7 +13,8 @@ import argparse
 import json
 
 from ipd.hardware.sim import LinearSlip, SimulatedRobot
-from ipd.hardware.sim.scripted import ScriptedClimber, run
+from ipd.hardware.sim.scripted import ScriptedClimber
+
 from ipd.stair_geometry import StairParams
 
 
@@ -70,7 +71,7 @@ def main() -> int:
     ax.fill_between(xs, zs, -5, step=None, color="0.85")
     ax.plot(xs, zs, color="0.3", lw=1)
     cmap = plt.get_cmap("viridis")
-    for j, (t, pts, beams) in enumerate(poses):
+    for j, (_t, pts, beams) in enumerate(poses):
         c = cmap(j / max(1, len(poses) - 1))
         ax.plot([p[0] for p in pts], [p[1] for p in pts], "-o", color=c, ms=2, lw=1.2)
         px, pz, dx, dz = beams[0]

@@ -10,17 +10,19 @@ counted and dropped by the drivers' own decoders.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import time
 import tty
 from dataclasses import dataclass, field
 
-from ipd.calibration import volts_to_adc
-from ipd.frames import SensorFrame
 from ipd.hardware.andros_link import LinkDecoder
 from ipd.hardware.compass import format_standard
 from ipd.hardware.sensor_board import encode_frame
 from ipd.hardware.sim.world import SimulatedRobot
+
+from ipd.calibration import volts_to_adc
+from ipd.frames import SensorFrame
 
 
 @dataclass
@@ -51,10 +53,8 @@ class _Pty:
 
     def close(self) -> None:
         for fd in (self.master, self.slave):
-            try:
+            with contextlib.suppress(OSError):
                 os.close(fd)
-            except OSError:
-                pass
 
 
 @dataclass
@@ -85,7 +85,9 @@ class SimDevices:
             self.robot.write(frames[-1][1], t)
         frame = self.robot.read(t)
         if frame.compass_fresh and frame.heading_deg is not None:
-            self.compass.write(format_standard(frame.heading_deg, frame.pitch_deg or 0.0, frame.roll_deg or 0.0))
+            self.compass.write(
+                format_standard(frame.heading_deg, frame.pitch_deg or 0.0, frame.roll_deg or 0.0)
+            )
         if frame.ir_fresh and frame.dwt_fresh:
             p = self.robot.profile
             self.sensor_board.write(

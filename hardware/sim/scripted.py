@@ -10,8 +10,9 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from ipd.frames import STOP, ActuatorCommand, SensorFrame
 from ipd.hardware.sim.world import GroundTruth, SimulatedRobot
+
+from ipd.frames import STOP, ActuatorCommand, SensorFrame
 
 
 def servo_pct(target_deg: float, angle_deg: float | None, gain: float = 6.0, deadband: float = 1.0) -> float:
@@ -33,7 +34,8 @@ class ScriptedClimber:
     ``catch_at`` (default steps - 1) they go down to ``catch_deg`` to catch the nose at the apex, and
     back to 0 once both axles are on the landing.
     Descent: level, drive until the front axle is ``edge_in`` from the landing edge, stop, front
-    flippers down to ``catch_deg``, drive over the edge, front flippers back to 0 once on the flight. Stops once the run has ``left_stairs``, ``clear_in`` further on.
+    flippers down to ``catch_deg``, drive over the edge, front flippers back to 0 once on the flight.
+    Stops once the run has ``left_stairs``, ``clear_in`` further on.
     """
 
     robot: SimulatedRobot

@@ -15,12 +15,12 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-
-from ipd.calibration import adc_to_volts, dwt_angle_deg, dwt_volts, gp2d12_distance_in, volts_to_adc
-from ipd.frames import NEVER, ActuatorCommand, SensorFrame
 from ipd.hardware.sim.body import BodyPose, StairTerrain
 from ipd.hardware.sim.link import ActuationLink
 from ipd.hardware.sim.noise import Disturbance, LinearSlip, SensorDropout, SimNoise, YawSlip
+
+from ipd.calibration import adc_to_volts, dwt_angle_deg, dwt_volts, gp2d12_distance_in, volts_to_adc
+from ipd.frames import NEVER, ActuatorCommand, SensorFrame
 from ipd.ir_model import GP2D12Model
 from ipd.profile import ANDROS, PlatformProfile
 from ipd.stair_geometry import Staircase, StairParams
@@ -206,10 +206,8 @@ class SimulatedRobot:
         on_landing = min(ra_x, fa_x) >= st.landing_x_in
         on_floor = max(ra_x, fa_x) < st.x0_in
         level = abs(self._theta) < math.radians(1.0)
-        if self.facing == 1:
-            left = level and min(xs) > st.landing_x_in
-        else:
-            left = level and max(xs) < st.x0_in
+        clear = min(xs) > st.landing_x_in if self.facing == 1 else max(xs) < st.x0_in
+        left = level and clear
         return GroundTruth(
             t=self._t,
             x_in=f * sc,
@@ -333,7 +331,9 @@ class SimulatedRobot:
             self._at_stop[which] = False
         elif not self._at_stop[which]:
             self._at_stop[which] = True
-            self._hazard("flipper_stop_fault", t, f"{which} flipper driven into its {stop} stop ({phi:+.0f} deg)")
+            self._hazard(
+                "flipper_stop_fault", t, f"{which} flipper driven into its {stop} stop ({phi:+.0f} deg)"
+            )
         return phi
 
     # --- disturbances -------------------------------------------------------------------------------
@@ -393,8 +393,10 @@ class SimulatedRobot:
         if drop > self._nose_drop_deg:
             where = "apex" if self.facing == 1 else "landing edge"
             self._hazard(
-                "nose_drop", t, f"pitch fell {drop:.1f} deg in one tick near the {where} "
-                f"(front flipper {self._phi_f:+.0f} deg)"
+                "nose_drop",
+                t,
+                f"pitch fell {drop:.1f} deg in one tick near the {where} "
+                f"(front flipper {self._phi_f:+.0f} deg)",
             )
         # 3. Skew over 25 deg on the stairs: tip-over risk (thesis 3.2.5).
         hx = self._half * math.cos(self._theta)
@@ -420,7 +422,7 @@ class SimulatedRobot:
         return self.stair.raycast(f * px, pz, f * dx, dz, _IR_MAX_RANGE_IN)
 
     def _ir_foot_s(self) -> float:
-        px, pz, dx, dz = self._ir_ray(self.profile.ir_front_x_in)
+        px, _, dx, _ = self._ir_ray(self.profile.ir_front_x_in)
         return px + dx * self.profile.ir_height_in
 
     def _dropped(self, device: str, t: float) -> bool:

@@ -79,7 +79,9 @@ class ComponentControl(Generic[A]):
             previous = self.controller
             self.controller, self.controller_authority = source, authority
             return ControlDecision(True, "confirm", CONTROL_ACCEPTED, preempted=previous, reason="preempted")
-        return ControlDecision(False, "reject", reason="controlled by a component of equal or higher authority")
+        return ControlDecision(
+            False, "reject", reason="controlled by a component of equal or higher authority"
+        )
 
     def release(self, source: A) -> bool:
         """True when ``source`` held control and has given it up."""

@@ -40,8 +40,6 @@ from dataclasses import dataclass, field, fields, is_dataclass
 from typing import Any
 
 import jaus_codec as jc
-from jaus_codec import Address, DecodeError, Header
-
 from ipd.authority import ComponentControl, ControlDecision
 from ipd.frames import STOP, ActuatorCommand, SensorFrame
 from ipd.lifecycle import Lifecycle
@@ -50,6 +48,7 @@ from ipd.perception import Perception
 from ipd.profile import ANDROS, PlatformProfile
 from ipd.stair_geometry import StairParams
 from ipd.subscriptions import ServiceConnections
+from jaus_codec import Address, DecodeError, Header
 
 ACK_NAK_REQUIRED, NAK, ACK = 1, 2, 3
 SUPPORTED_BEHAVIORS = {1: "ascend", 2: "descend"}
@@ -214,7 +213,9 @@ class Controller:
                     "steps": self._steps_counted(),
                     "t": self._t,
                 }
-                self._event("complete", behaviour=self.running.kind, result=status, steps=self._steps_counted())
+                self._event(
+                    "complete", behaviour=self.running.kind, result=status, steps=self._steps_counted()
+                )
                 lc.fire("complete")  # leaving Executing halts the tree: STOP this tick
                 return STOP
             return command.clamped()
@@ -267,7 +268,9 @@ class Controller:
         control = self.control[request.component]
         if not control.allows(source, request.header.command_code):
             holder = control.controller
-            self._refuse(request, "not in control" + (f" (held by {holder})" if holder else " (take control first)"))
+            self._refuse(
+                request, "not in control" + (f" (held by {holder})" if holder else " (take control first)")
+            )
             return
         reason = handler(request)
         if reason:
@@ -277,7 +280,9 @@ class Controller:
 
     def _accept(self, request: _Request, **detail: Any) -> None:
         self.counters["accepted"] += 1
-        self._event("accepted", message=type(request.message).__name__, source=str(request.header.source), **detail)
+        self._event(
+            "accepted", message=type(request.message).__name__, source=str(request.header.source), **detail
+        )
         self._ack(request, ACK)
 
     def _refuse(self, request: _Request, reason: str) -> None:
@@ -328,7 +333,9 @@ class Controller:
 
     def _on_RequestComponentControl(self, request: _Request) -> str | None:
         control = self.control[request.component]
-        decision: ControlDecision[Address] = control.request(request.header.source, request.message.authority_code)
+        decision: ControlDecision[Address] = control.request(
+            request.header.source, request.message.authority_code
+        )
         if decision.preempted is not None:
             self._notify_preempted(request.component, decision.preempted)
         if decision.granted:
@@ -350,7 +357,9 @@ class Controller:
     def _on_ReleaseComponentControl(self, request: _Request) -> str | None:
         if self.control[request.component].release(request.header.source):
             self._controller_peers.pop(request.component, None)
-            self._event("control", component=request.component, source=str(request.header.source), released=True)
+            self._event(
+                "control", component=request.component, source=str(request.header.source), released=True
+            )
             return None
         return "not the controller"
 
@@ -403,7 +412,9 @@ class Controller:
             return f"not allowed in state {self.lifecycle.state}"
         m = request.message
         self.teleop = ActuatorCommand(
-            linear_x_pct=m.propulsive_linear_x if m.propulsive_linear_x is not None else self.teleop.linear_x_pct,
+            linear_x_pct=m.propulsive_linear_x
+            if m.propulsive_linear_x is not None
+            else self.teleop.linear_x_pct,
             rotational_z_pct=m.propulsive_rotational_z
             if m.propulsive_rotational_z is not None
             else self.teleop.rotational_z_pct,
@@ -470,7 +481,11 @@ class Controller:
         """Replace whatever runs (the lifecycle halts it on exit) and start ``root``."""
         from ipd.trees.runner import BehaviorRunner
 
-        trigger = {"AuxActuators": "execute_aux", "Behavior1": "execute_behavior1", "Behavior2": "execute_behavior2"}
+        trigger = {
+            "AuxActuators": "execute_aux",
+            "Behavior1": "execute_behavior1",
+            "Behavior2": "execute_behavior2",
+        }
         self.teleop = STOP
         self.lifecycle.fire(trigger[kind])  # exits a running leaf first: its tree is halted
         if mode is not None:
@@ -561,7 +576,9 @@ class Controller:
     def _reply_QueryBehavior(self, request: _Request) -> jc.Message | None:
         if request.component != IPD:
             return None
-        return self._report(0x5FF1 + request.message.behavior, request.component, request.message.presence_vector)
+        return self._report(
+            0x5FF1 + request.message.behavior, request.component, request.message.presence_vector
+        )
 
     def _report(self, code: int, component: int, presence_vector: int | None) -> jc.Message:
         """The inform message ``code`` as of now, limited to the fields ``presence_vector`` asks for."""

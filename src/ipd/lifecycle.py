@@ -54,7 +54,11 @@ TRANSITIONS: list[dict] = [
     {"trigger": "standby", "source": "Ready", "dest": "Standby"},
     {"trigger": "resume", "source": "Standby", "dest": "Ready"},
     {"trigger": "reset", "source": ["Standby", "Ready", "Failure"], "dest": "Initialize"},
-    {"trigger": "set_emergency", "source": ["Initialize", "Standby", "Ready", "Failure"], "dest": "Emergency"},
+    {
+        "trigger": "set_emergency",
+        "source": ["Initialize", "Standby", "Ready", "Failure"],
+        "dest": "Emergency",
+    },
     {"trigger": "clear_emergency", "source": "Emergency", "dest": "Standby"},
     {"trigger": "fail", "source": ["Standby", "Ready"], "dest": "Failure"},
     {"trigger": "shutdown", "source": _ALIVE, "dest": "Shutdown"},
@@ -126,7 +130,7 @@ class Lifecycle:
 
     @property
     def running(self) -> str | None:
-        """"AuxActuators", "Behavior1" or "Behavior2" while Executing, else None."""
+        """ "AuxActuators", "Behavior1" or "Behavior2" while Executing, else None."""
         parts = self.state.split("_")
         return parts[2] if len(parts) == 3 else None
 

@@ -172,7 +172,9 @@ class TickLoop:
                     "inbound": [inbound_to_json(i) for i in inbox],
                     **result.record,
                     "command": command_to_json(result.command),
-                    "outbound": [{"peer": o.peer, "framing": o.framing, "hex": o.data.hex()} for o in result.outbox],
+                    "outbound": [
+                        {"peer": o.peer, "framing": o.framing, "hex": o.data.hex()} for o in result.outbox
+                    ],
                 }
             )
         if self.log is not None:

@@ -27,12 +27,12 @@ from dataclasses import dataclass
 from typing import IO, Any
 
 import structlog
-from jaus_codec.framing import OPC_PREFIX
 
 from ipd.controller import Controller, Inbound, Outbound
 from ipd.hardware.base import Hardware
 from ipd.runner import TickLoop, TickStats
 from ipd.trace import TraceWriter
+from jaus_codec.framing import OPC_PREFIX
 
 RECEIVE_BUFFER_BYTES = 4 * 1024 * 1024
 QUEUE_LIMIT = 10_000  # datagrams held between two ticks before new ones are dropped (and counted)

@@ -91,7 +91,9 @@ class ServiceConnections:
         if free is None or len(self.connections) >= MAX_CONNECTIONS:
             return Confirmation(command_code, 0, 0.0, SC_CONNECTION_REFUSED), None
         rate = min(rate_hz, self.max_rate_hz)
-        sc = ServiceConnection(free, component, command_code, rate, presence_vector, subscriber, peer, framing, t)
+        sc = ServiceConnection(
+            free, component, command_code, rate, presence_vector, subscriber, peer, framing, t
+        )
         self.connections[(command_code, free)] = sc
         return Confirmation(command_code, free, rate, SC_SUCCESSFUL), sc
 

@@ -6,12 +6,12 @@ import json
 import math
 from dataclasses import replace
 
-import jaus_codec as jc
 import pytest
+from ipd.hardware.sim import SimulatedRobot
 
+import jaus_codec as jc
 from ipd.controller import Controller, Inbound
 from ipd.frames import STOP
-from ipd.hardware.sim import SimulatedRobot
 from ipd.profile import ANDROS
 from ipd.stair_geometry import StairParams
 
@@ -108,8 +108,18 @@ def test_routing_and_malformed_are_counted_without_reply():
         Inbound(0.0, b"", PEER, "raw"),
         Inbound(0.0, good[:10], PEER, "raw"),
         Inbound(0.0, good[:-1] + b"\x00\x00", PEER, "raw"),
-        Inbound(0.0, jc.encode(jc.QueryComponentStatus(), destination=jc.Address(1, 1, 50, 1), source=OCU), PEER, "opc"),
-        Inbound(0.0, jc.encode(jc.QueryComponentStatus(), destination=jc.Address(9, 1, 99, 1), source=OCU), PEER, "opc"),
+        Inbound(
+            0.0,
+            jc.encode(jc.QueryComponentStatus(), destination=jc.Address(1, 1, 50, 1), source=OCU),
+            PEER,
+            "opc",
+        ),
+        Inbound(
+            0.0,
+            jc.encode(jc.QueryComponentStatus(), destination=jc.Address(9, 1, 99, 1), source=OCU),
+            PEER,
+            "opc",
+        ),
         Inbound(0.0, unknown_code(), PEER, "opc"),
         Inbound(0.0, good, PEER, "raw"),
     ]
@@ -146,7 +156,11 @@ def test_behaviour_runs_reports_progress_and_teleop_is_refused_meanwhile():
     assert acks(r) == {"SetWrenchEffort": 2}
     r = b.tick(datagram(jc.QueryBehavior(behavior=1), ack=0), datagram(jc.QueryBehavior(behavior=2), ack=0))
     (_, one), (_, two) = replies(r)
-    assert one.presence_vector == 0b111111 and (one.parameter_1, one.parameter_3, one.parameter_5) == (7, 12, 0.0)
+    assert one.presence_vector == 0b111111 and (one.parameter_1, one.parameter_3, one.parameter_5) == (
+        7,
+        12,
+        0.0,
+    )
     assert one.parameter_6 >= 1.0  # past the opening sequence
     assert two.presence_vector == 0
 
@@ -155,7 +169,14 @@ def test_teleop_when_idle_and_stopped_by_standby():
     b = Bench()
     b.tick()
     b.tick(datagram(jc.RequestComponentControl(authority_code=6), to=PD, ack=0))
-    r = b.tick(datagram(jc.SetWrenchEffort(presence_vector=0b100001, propulsive_linear_x=30.0, propulsive_rotational_z=-10.0), to=PD))
+    r = b.tick(
+        datagram(
+            jc.SetWrenchEffort(
+                presence_vector=0b100001, propulsive_linear_x=30.0, propulsive_rotational_z=-10.0
+            ),
+            to=PD,
+        )
+    )
     assert acks(r) == {"SetWrenchEffort": 3}
     assert r.command.linear_x_pct == pytest.approx(30.0, abs=0.01)  # scaled short on the wire
     assert r.command.rotational_z_pct == pytest.approx(-10.0, abs=0.01)

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import subprocess
 
-import jaus_codec as jc
 import pytest
 from service_harness import IPD_EXE, ServiceProcess, behaviour_report, set_behavior, status, wait_for
+
+import jaus_codec as jc
 
 pytestmark = pytest.mark.slow
 
@@ -24,7 +26,7 @@ def _assert_every_tick_in_order(service: ServiceProcess) -> list[dict]:
     assert lines[-1]["kind"] == "end"
     ticks = [line for line in lines if line["kind"] == "tick"]
     assert [t["tick"] for t in ticks] == list(range(len(ticks)))  # every tick, in order, no gap
-    assert all(b["t"] > a["t"] for a, b in zip(ticks, ticks[1:], strict=False))
+    assert all(b["t"] > a["t"] for a, b in itertools.pairwise(ticks))
     assert all(abs(t["t"] - t["tick"] * 0.05) < 1e-9 for t in ticks)  # virtual clock of the sim
     assert lines[-1]["ticks"] == len(ticks)
     return ticks
@@ -35,7 +37,7 @@ def test_ascent_commanded_by_jaus_with_progress_reports(tmp_path):
     try:
         with service.ocu() as ocu:
             assert ocu.request_control(99)["granted"]
-            component, instance, confirm = ocu.subscribe("behavior1", 2.0)
+            _component, _instance, confirm = ocu.subscribe("behavior1", 2.0)
             assert confirm["fields"]["response_code"] == 0
             assert ocu.command(set_behavior(1), 99)["accepted"]
             reports = []
@@ -54,7 +56,7 @@ def test_ascent_commanded_by_jaus_with_progress_reports(tmp_path):
     assert steps[0] <= 1 and max(steps) >= 10  # the count climbs with the robot
     assert stages == sorted(stages) and stages[-1] > stages[0]  # protocol stages in order
     ticks = _assert_every_tick_in_order(service)
-    (_, done), = _events(ticks, "complete")
+    ((_, done),) = _events(ticks, "complete")
     assert done["behaviour"] == "Behavior1" and done["result"] == "SUCCESS"
     assert done["steps"] == max(steps) or done["steps"] >= max(steps)
     assert any(e["event"] == "stage" for _, e in _events(ticks, "stage"))
@@ -66,9 +68,25 @@ def test_descent_commanded_with_ipd_send(tmp_path):
     service = ServiceProcess(tmp_path, "--stairs", "7,11,12,90", "--start", "top")
     try:
         out = subprocess.run(
-            [*IPD_EXE, "send", "--to", service.address, "set-behavior", "2",
-             "--rise", "7", "--run", "11", "--steps", "12", "--heading", "90"],
-            capture_output=True, text=True, timeout=60,
+            [
+                *IPD_EXE,
+                "send",
+                "--to",
+                service.address,
+                "set-behavior",
+                "2",
+                "--rise",
+                "7",
+                "--run",
+                "11",
+                "--steps",
+                "12",
+                "--heading",
+                "90",
+            ],
+            capture_output=True,
+            text=True,
+            timeout=60,
         )
         assert out.returncode == 0, out.stderr
         assert json.loads(out.stdout.splitlines()[-1]) == {"message": "SetBehavior", "accepted": True}
@@ -88,7 +106,7 @@ def test_descent_commanded_with_ipd_send(tmp_path):
     assert running and max(r["parameter_4"] for r in running) >= 10
     assert all(r["parameter_5"] == 90.0 for r in running)
     ticks = _assert_every_tick_in_order(service)
-    (_, done), = _events(ticks, "complete")
+    ((_, done),) = _events(ticks, "complete")
     assert done["behaviour"] == "Behavior2" and done["result"] == "SUCCESS"
 
 
@@ -105,7 +123,7 @@ def test_emergency_mid_climb_stops_within_one_tick(tmp_path):
     finally:
         assert service.stop() == 0
     ticks = _assert_every_tick_in_order(service)
-    (k, _), = [(t["tick"], t) for t in ticks if any(i["hex"][4:8] == "0600" for i in t["inbound"])]
+    ((k, _),) = [(t["tick"], t) for t in ticks if any(i["hex"][4:8] == "0600" for i in t["inbound"])]
     before, at = ticks[k - 1], ticks[k]
     assert before["state"] == "Ready_Executing_Behavior1" and before["command"]["linear_x_pct"] != 0.0
     assert at["state"] == "Emergency" and all(v == 0.0 for v in at["command"].values())
@@ -114,15 +132,20 @@ def test_emergency_mid_climb_stops_within_one_tick(tmp_path):
 
 def test_malformed_and_unknown_datagrams_are_dropped_while_the_climb_goes_on(tmp_path):
     service = ServiceProcess(tmp_path, "--stairs", "7,11,12,0", speed=30.0)
-    good = jc.encode(jc.QueryComponentStatus(), destination=jc.Address(1, 1, 99, 1), source=jc.Address(2, 1, 40, 1))
+    good = jc.encode(
+        jc.QueryComponentStatus(), destination=jc.Address(1, 1, 99, 1), source=jc.Address(2, 1, 40, 1)
+    )
     junk = [
         b"",  # empty
         b"JAUS01.0",  # OPC prefix, nothing after it
         b"\xff" * 7,  # shorter than a header
         good[:-1] + b"\x00\x00",  # data size disagrees with the buffer
         bytes(range(40)),  # noise
-        jc.Header(command_code=0x7123, destination=jc.Address(1, 1, 99, 1), data_size=1).pack() + b"x",  # unknown code
-        jc.encode(jc.Standby(), destination=jc.Address(1, 1, 50, 1), source=jc.Address(2, 1, 40, 1)),  # not hosted
+        jc.Header(command_code=0x7123, destination=jc.Address(1, 1, 99, 1), data_size=1).pack()
+        + b"x",  # unknown code
+        jc.encode(
+            jc.Standby(), destination=jc.Address(1, 1, 50, 1), source=jc.Address(2, 1, 40, 1)
+        ),  # not hosted
     ]
     rounds = 30
     try:
@@ -137,7 +160,7 @@ def test_malformed_and_unknown_datagrams_are_dropped_while_the_climb_goes_on(tmp
     finally:
         assert service.stop() == 0
     ticks = _assert_every_tick_in_order(service)
-    (_, done), = _events(ticks, "complete")
+    ((_, done),) = _events(ticks, "complete")
     assert done["result"] == "SUCCESS"
     counters = ticks[-1]["counters"]
     assert counters["unknown"] == 2 * rounds

@@ -6,9 +6,10 @@ import json
 import signal
 import subprocess
 
-import jaus_codec as jc
 import pytest
 from service_harness import IPD_EXE, ServiceProcess, set_behavior, status, wait_for
+
+import jaus_codec as jc
 
 INIT, READY, STANDBY, SHUTDOWN, FAILURE, EMERGENCY = 0, 1, 2, 3, 4, 5
 
@@ -86,7 +87,7 @@ def test_control_refused_to_a_lower_authority_ocu(tmp_path):
         assert (control["subsystem_id"], control["component_id"], control["authority_code"]) == (2, 40, 6)
         # A higher authority takes control; the first OCU is told with Reject Component Control.
         assert third.request_control(99)["granted"]
-        header, message = first.await_reply(lambda h, m: isinstance(m, jc.RejectComponentControl))
+        header, _message = first.await_reply(lambda h, m: isinstance(m, jc.RejectComponentControl))
         assert header.source.component == 99
         assert first.command(jc.Standby(), 99, take_control=False)["accepted"] is False
         for ocu in (first, second, third):
@@ -102,7 +103,9 @@ def test_ipd_send_faces(tmp_path):
     service = ServiceProcess(tmp_path, speed=5.0)
 
     def send(*args):
-        out = subprocess.run([*IPD_EXE, "send", "--to", service.address, *args], capture_output=True, text=True, timeout=60)
+        out = subprocess.run(
+            [*IPD_EXE, "send", "--to", service.address, *args], capture_output=True, text=True, timeout=60
+        )
         return out.returncode, [json.loads(line) for line in out.stdout.splitlines()]
 
     try:
@@ -114,7 +117,9 @@ def test_ipd_send_faces(tmp_path):
         assert code == 0 and reply["accepted"]
         code, (reply,) = send("query-aux")
         assert abs(reply["fields"]["aux_actuator_5"] - 0.349) < 0.01
-        code, (reply,) = send("set-behavior", "3", "--rise", "7", "--run", "11", "--steps", "3", "--heading", "0")
+        code, (reply,) = send(
+            "set-behavior", "3", "--rise", "7", "--run", "11", "--steps", "3", "--heading", "0"
+        )
         assert code == 1 and reply == {"message": "SetBehavior", "accepted": False}
         code, lines = send("subscribe", "status", "--rate", "10", "--count", "3")
         assert code == 0 and lines[0]["message"] == "ConfirmServiceConnection" and len(lines) == 4
@@ -150,6 +155,8 @@ def test_usage_errors_are_one_line_exit_2(args):
 def test_send_without_a_service_gives_up(tmp_path):
     out = subprocess.run(
         [*IPD_EXE, "send", "--to", "127.0.0.1:9", "--timeout", "0.3", "query-status"],
-        capture_output=True, text=True, timeout=60,
+        capture_output=True,
+        text=True,
+        timeout=60,
     )
     assert out.returncode == 1 and "error" in json.loads(out.stdout)

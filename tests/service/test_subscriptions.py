@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 from ipd.subscriptions import (
     SC_COMPONENT_NOT_CAPABLE,
     SC_INVALID_PARAMETER,
@@ -24,12 +26,12 @@ def _reports(scs: ServiceConnections, t_end: float, dt: float = 0.05) -> list[fl
 
 def test_rate_is_capped_at_the_tick_and_reports_follow_t():
     scs = ServiceConnections(20.0, REPORTS)
-    confirm, sc = scs.create(0.0, 99, 0x5FF2, 5.0, 0xFF, "ocu", "127.0.0.1:5000", "opc")
+    confirm, _sc = scs.create(0.0, 99, 0x5FF2, 5.0, 0xFF, "ocu", "127.0.0.1:5000", "opc")
     assert confirm.response_code == SC_SUCCESSFUL and confirm.instance_id == 1
     assert confirm.confirmed_periodic_update_rate_hz == 5.0
     times = _reports(scs, 2.0)
     assert len(times) == 10  # 5 Hz over 2 s
-    assert all(b - a > 0.19 for a, b in zip(times, times[1:], strict=False))
+    assert all(b - a > 0.19 for a, b in itertools.pairwise(times))
     fast, _ = scs.create(0.0, 38, 0x4402, 100.0, 0, "ocu2", "127.0.0.1:5001", "raw")
     assert fast.confirmed_periodic_update_rate_hz == 20.0
 

@@ -39,11 +39,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="simulated robot at the foot of the flight (to ascend) or on the top landing (to descend)",
     )
     p.add_argument("--seed", type=int, default=0, help="seed of the simulated sensors")
-    p.add_argument("--record", metavar="FILE", help="write a trace of every tick (JSON lines, docs/trace_format.md)")
+    p.add_argument(
+        "--record", metavar="FILE", help="write a trace of every tick (JSON lines, docs/trace_format.md)"
+    )
     p.add_argument("--trace-max-bytes", type=int, default=None, help="rotate the trace at this size")
     p.add_argument("--bind", metavar="HOST:PORT", default=None, help="UDP address (default 127.0.0.1:3794)")
-    p.add_argument("--speed", type=float, default=1.0, help="simulation only: run the 20 Hz loop N times faster")
-    p.add_argument("--controller", choices=("thesis", "predictive"), default="predictive", help="halt controller")
+    p.add_argument(
+        "--speed", type=float, default=1.0, help="simulation only: run the 20 Hz loop N times faster"
+    )
+    p.add_argument(
+        "--controller", choices=("thesis", "predictive"), default="predictive", help="halt controller"
+    )
     p.add_argument("--print-address", action="store_true", help='print {"bound": "HOST:PORT"} once listening')
     p.add_argument("--log", metavar="FILE", help="JSON log lines to FILE instead of stderr")
     p.add_argument("--log-level", default="info", choices=("debug", "info", "warning", "error"))
@@ -84,34 +90,30 @@ def _dropouts(specs: list[str]) -> list[Any]:
                 raise ValueError
             out.append(SensorDropout(device, float(start), float(duration)))  # type: ignore[arg-type]
         except ValueError:
-            raise UsageError(f"--dropout wants DEVICE@START+SECONDS (ir, dwt, compass), got {spec!r}") from None
+            raise UsageError(
+                f"--dropout wants DEVICE@START+SECONDS (ir, dwt, compass), got {spec!r}"
+            ) from None
     return out
 
 
 def _real_hardware(config: ServiceConfig) -> Any:
-    from ipd.hardware.facade import SerialHardware
+    from ipd.hardware.facade import SerialConfig, SerialHardware
 
     ports = config.serial
     assert ports is not None
     try:
-        return SerialHardware(
-            compass_port=ports.compass,
-            sensor_board_port=ports.sensor_board,
-            andros_port=ports.andros,
-            profile=config.profile,
-        )
+        return SerialHardware(SerialConfig(ports.compass, ports.sensor_board, ports.andros, config.profile))
     except OSError as exc:
         raise UsageError(f"cannot open the robot's serial ports: {exc}") from None
 
 
 def run(args: argparse.Namespace) -> int:
-    from jaus_codec import Address
-
     from ipd.controller import Controller
     from ipd.node import IPD
     from ipd.profile import ANDROS
     from ipd.service import Service, ServiceOptions, configure_logging
     from ipd.trace import DEFAULT_MAX_BYTES, TraceWriter
+    from jaus_codec import Address
 
     config: ServiceConfig | None = None
     if args.config:
@@ -150,9 +152,19 @@ def run(args: argparse.Namespace) -> int:
         if args.dropout or args.speed != 1.0:
             raise UsageError("--dropout and --speed apply to the simulated world only")
         hardware = _real_hardware(config)
-        world = {"hardware": "serial", "ports": vars(config.serial) if hasattr(config.serial, "__dict__") else None}
+        assert config.serial is not None
+        world = {
+            "hardware": "serial",
+            "ports": {
+                "compass": config.serial.compass,
+                "sensor_board": config.serial.sensor_board,
+                "andros": config.serial.andros,
+            },
+        }
 
-    address = Address(config.subsystem if config else 1, config.node if config else 1, IPD, config.instance if config else 1)
+    address = Address(
+        config.subsystem if config else 1, config.node if config else 1, IPD, config.instance if config else 1
+    )
     controller = Controller(profile, address, halt_controller=args.controller)
 
     log_file = None

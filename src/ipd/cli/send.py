@@ -110,7 +110,9 @@ class OcuClient:
             if header.destination == self.source:
                 return header, message
 
-    def await_reply(self, accept: Callable[[Any, Any], bool], timeout: float | None = None) -> tuple[Any, Any]:
+    def await_reply(
+        self, accept: Callable[[Any, Any], bool], timeout: float | None = None
+    ) -> tuple[Any, Any]:
         deadline = time.monotonic() + (self.timeout if timeout is None else timeout)
         while (left := deadline - time.monotonic()) > 0:
             got = self.receive(left)
@@ -123,8 +125,10 @@ class OcuClient:
         jc = self.jc
         self.send(jc.RequestComponentControl(authority_code=self.authority), component)
         header, message = self.await_reply(
-            lambda h, m: isinstance(m, (jc.ConfirmComponentControl, jc.RejectComponentControl))
-            and h.source.component == component
+            lambda h, m: (
+                isinstance(m, (jc.ConfirmComponentControl, jc.RejectComponentControl))
+                and h.source.component == component
+            )
         )
         granted = isinstance(message, jc.ConfirmComponentControl) and message.response_code == 0
         return {"granted": granted, "reply": self.jsonform.to_json(header, message)}
@@ -143,20 +147,29 @@ class OcuClient:
         self.send(message, component, ack=True)
         code = message.command_code_of()
         header, _ = self.await_reply(
-            lambda h, m: h.command_code == code and h.ack_nak in (ACK, NAK) and h.source.component == component
+            lambda h, m: (
+                h.command_code == code and h.ack_nak in (ACK, NAK) and h.source.component == component
+            )
         )
         out["accepted"] = header.ack_nak == ACK
         return out
 
     def query(self, message: Any, component: int, reply_type: type) -> dict[str, Any]:
         self.send(message, component)
-        header, reply = self.await_reply(lambda h, m: isinstance(m, reply_type) and h.source.component == component)
+        header, reply = self.await_reply(
+            lambda h, m: isinstance(m, reply_type) and h.source.component == component
+        )
         return self.jsonform.to_json(header, reply)
 
     def subscribe(self, what: str, rate_hz: float) -> tuple[int, int, dict[str, Any]]:
         jc = self.jc
         component, code = SUBSCRIBABLE[what]
-        self.send(jc.CreateServiceConnection(command_code=code, periodic_update_rate_hz=rate_hz, presence_vector=0xFFFF), component)
+        self.send(
+            jc.CreateServiceConnection(
+                command_code=code, periodic_update_rate_hz=rate_hz, presence_vector=0xFFFF
+            ),
+            component,
+        )
         header, reply = self.await_reply(
             lambda h, m: isinstance(m, jc.ConfirmServiceConnection) and m.command_code == code
         )
@@ -180,7 +193,9 @@ class OcuClient:
 
 # ------------------------------------------------------------------------------------------- the CLI
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--to", default="127.0.0.1:3794", metavar="HOST:PORT", help="the service (default 127.0.0.1:3794)")
+    p.add_argument(
+        "--to", default="127.0.0.1:3794", metavar="HOST:PORT", help="the service (default 127.0.0.1:3794)"
+    )
     p.add_argument("--from", dest="source", default="2.1.40.1", metavar="S.N.C.I", help="our JAUS address")
     p.add_argument("--node", default="1.1.1", metavar="SUBSYSTEM.NODE.INSTANCE", help="the robot's node")
     p.add_argument("--authority", type=int, default=6, help="authority code for Request Component Control")
@@ -196,7 +211,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         s.add_argument("--heading", type=float, required=True, help="stair heading, degrees (parameter 5)")
     s = sub.add_parser("query-behavior", help="Query Behavior N -> Report Behavior N")
     s.add_argument("behavior", type=int)
-    s = sub.add_parser("set-aux", help="Set Auxiliary Actuators: front (aux 5) and/or rear (aux 6) track angle")
+    s = sub.add_parser(
+        "set-aux", help="Set Auxiliary Actuators: front (aux 5) and/or rear (aux 6) track angle"
+    )
     s.add_argument("--front-deg", type=float)
     s.add_argument("--rear-deg", type=float)
     s = sub.add_parser("wrench", help="Set Wrench Effort to the Primitive Driver (tele-operation)")
@@ -235,7 +252,6 @@ def _print(obj: dict[str, Any]) -> None:
 
 def run(args: argparse.Namespace) -> int:
     import jaus_codec as jc
-
     from ipd.config import parse_host_port
     from ipd.node import parse_address
 

@@ -51,7 +51,12 @@ def run(args: argparse.Namespace) -> int:
 
     signal.signal(signal.SIGINT, _stop)
     signal.signal(signal.SIGTERM, _stop)
-    info = {**devices.paths(), "direction": args.direction, "seed": args.seed, "tick_hz": robot.profile.tick_hz}
+    info = {
+        **devices.paths(),
+        "direction": args.direction,
+        "seed": args.seed,
+        "tick_hz": robot.profile.tick_hz,
+    }
     print(json.dumps(info), flush=True)
     try:
         ticks = devices.serve(stop)

@@ -1,0 +1,131 @@
+"""Benchmark of the 20 Hz runner in real time: overruns, tick-duration and lateness percentiles.
+
+The whole controller (decode, lifecycle, perception, tree) runs on the simulated robot on the real
+deadline loop of ``ipd.runner.TickLoop`` for N minutes of wall time (speed 1: the service's real
+timing). It is kept busy: whenever the IPD is idle, a fresh simulated world is placed for the next
+direction and a Set Behavior (alternating ascend and descend, 12 steps) arrives as a JAUS datagram,
+and a Query Component Status arrives every tick, so every tick decodes and answers a message.
+
+    .venv/bin/python tools/bench_runner.py --minutes 5
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import os
+import platform
+import sys
+from dataclasses import replace
+
+import jaus_codec as jc
+
+from ipd.controller import Controller, Inbound
+from ipd.hardware.sim import SimulatedRobot
+from ipd.profile import ANDROS
+from ipd.runner import TickLoop
+from ipd.stair_geometry import StairParams
+
+OCU = jc.Address(2, 1, 40, 1)
+IPD = jc.Address(1, 1, 99, 1)
+STAIRS = StairParams(7, 11, 12, 0.0)
+
+
+class CyclingWorld:
+    """Hardware that re-places a simulated robot for each new behaviour; frames keep the loop's t."""
+
+    def __init__(self) -> None:
+        self.robot: SimulatedRobot | None = None
+        self.t0 = 0.0
+        self.direction = "descend"
+        self.behaviours = 0
+
+    def place(self, t: float) -> str:
+        self.direction = "ascend" if self.direction == "descend" else "descend"
+        self.robot = SimulatedRobot(STAIRS, self.direction, ANDROS, seed=self.behaviours)
+        self.t0 = t
+        self.behaviours += 1
+        return self.direction
+
+    def read(self, t: float):
+        if self.robot is None:
+            self.place(t)
+        assert self.robot is not None
+        return replace(self.robot.read(t - self.t0), t=t)
+
+    def write(self, command, t: float) -> None:
+        if self.robot is not None:
+            self.robot.write(command, t - self.t0)
+
+    def close(self) -> None:
+        pass
+
+
+def _datagram(message, t: float, ack: int = 0) -> Inbound:
+    return Inbound(t, jc.encode(message, destination=IPD, source=OCU, ack_nak=ack), "127.0.0.1:9", "opc")
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--minutes", type=float, default=5.0)
+    ap.add_argument("--speed", type=float, default=1.0, help="1 = real time (the figure that matters)")
+    args = ap.parse_args()
+
+    controller = Controller()
+    world = CyclingWorld()
+    loop: TickLoop
+
+    def drain() -> list[Inbound]:
+        t = loop.t
+        inbox = [_datagram(jc.QueryComponentStatus(), t)]
+        if controller.lifecycle.idle and loop.k > 2:
+            direction = world.place(t)
+            behaviour = 1 if direction == "ascend" else 2
+            inbox.append(_datagram(jc.RequestComponentControl(authority_code=6), t))
+            inbox.append(
+                _datagram(
+                    jc.SetBehavior(
+                        behavior=behaviour,
+                        presence_vector=0b10111,
+                        parameter_1=7,
+                        parameter_2=11,
+                        parameter_3=12,
+                        parameter_5=0.0,
+                    ),
+                    t,
+                    ack=1,
+                )
+            )
+        return inbox
+
+    loop = TickLoop(controller, world, tick_s=ANDROS.tick_s, virtual_time=True, speed=args.speed, drain=drain)
+    ticks = int(args.minutes * 60 * ANDROS.tick_hz)
+    stats = asyncio.run(loop.run(asyncio.Event(), max_ticks=ticks))
+    summary = stats.summary()
+    completes = controller.counters.get("accepted", 0)
+    print(
+        json.dumps(
+            {
+                "benchmark": "runner",
+                "minutes": args.minutes,
+                "speed": args.speed,
+                "period_ms": ANDROS.tick_s * 1000,
+                "behaviours_started": world.behaviours,
+                "commands_accepted": completes,
+                **summary,
+                "machine": {
+                    "python": sys.version.split()[0],
+                    "platform": platform.platform(),
+                    "cpus": os.cpu_count(),
+                    "load_avg": os.getloadavg(),
+                },
+            },
+            indent=1,
+        )
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
