@@ -19,7 +19,7 @@ from __future__ import annotations
 
 from typing import Protocol
 
-from hardware.serial_port import NonBlockingPort
+from ipd.hardware.serial_port import NonBlockingPort
 from ipd.frames import STOP, ActuatorCommand
 
 BAUDRATE = 9600  # placeholder; the real rate belongs to the robot's controller

@@ -15,7 +15,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 
-from hardware.serial_port import NonBlockingPort
+from ipd.hardware.serial_port import NonBlockingPort
 
 BAUDRATE = 38400
 # Commands that put a TCM2 into continuous PNI standard output (TCM2 manual, "Commands"):

@@ -11,9 +11,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from hardware.andros_link import AndrosLink
-from hardware.compass import TCM2Compass
-from hardware.sensor_board import SensorBoard
+from ipd.hardware.andros_link import AndrosLink
+from ipd.hardware.compass import TCM2Compass
+from ipd.hardware.sensor_board import SensorBoard
 from ipd.calibration import adc_to_volts, dwt_angle_deg, gp2d12_distance_in
 from ipd.frames import NEVER, ActuatorCommand, SensorFrame
 from ipd.profile import ANDROS, PlatformProfile

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from hardware.serial_port import NonBlockingPort
+from ipd.hardware.serial_port import NonBlockingPort
 
 BAUDRATE = 57600  # the Rabbit's diagnostic link rate (thesis 4.1.1); 160 B/s needed at 20 Hz
 SYNC = b"\xa5\x5a"

@@ -8,10 +8,10 @@ import tty
 
 import pytest
 
-from hardware.andros_link import AndrosLink, LinkDecoder, decode_frame, encode_control
-from hardware.compass import CompassDecoder, TCM2Compass, format_nmea, format_standard, parse_sentence
-from hardware.facade import SerialConfig, SerialHardware
-from hardware.sensor_board import BoardDecoder, SensorBoard, crc8, encode_frame
+from ipd.hardware.andros_link import AndrosLink, LinkDecoder, decode_frame, encode_control
+from ipd.hardware.compass import CompassDecoder, TCM2Compass, format_nmea, format_standard, parse_sentence
+from ipd.hardware.facade import SerialConfig, SerialHardware
+from ipd.hardware.sensor_board import BoardDecoder, SensorBoard, crc8, encode_frame
 from ipd.frames import ActuatorCommand
 
 
@@ -106,7 +106,7 @@ def test_compass_over_pty_start_commands_partial_lines_and_silence(pty_pair):
     os.write(master, s[:6])
     assert c.poll() == []
     os.write(master, s[6:] + b"$C1.0P*00\r\n")
-    got = c.poll()
+    got = _poll_until(c, lambda out: bool(out) and c.decoder.counts["checksum"] == 1)
     assert [r.heading_deg for r in got] == [45.0] and c.decoder.counts["checksum"] == 1
     c.close()
 
@@ -147,20 +147,36 @@ def test_facade_frame_ages_and_faults(pty_pair):
     assert f0.ir_front_adc is None and f0.ir_age_s == float("inf")
     os.write(m_board, encode_frame(0, 120, 121, 128, 128))
     os.write(m_comp, format_standard(90.0, 10.0, 0.0))
-    frame = None
+    frame, t_ir = None, None
     for i in range(50):
         frame = hw.read(0.05 * (i + 1))
+        if frame.ir_front_adc is not None and t_ir is None:
+            t_ir = frame.t  # the two ptys deliver independently: the board may come a tick first
         if frame.ir_front_adc is not None and frame.heading_deg is not None:
             break
     assert frame.ir_front_adc == 120 and frame.heading_deg == 90.0 and frame.track_front_deg is not None
+    assert frame.ir_age_s == pytest.approx(frame.t - t_ir)
     t_new = frame.t
     later = hw.read(t_new + 0.5)  # silence: values kept, flagged stale
-    assert later.ir_front_adc == 120 and later.ir_age_s == pytest.approx(0.5)
+    assert later.ir_front_adc == 120 and later.ir_age_s == pytest.approx(t_new + 0.5 - t_ir)
     os.write(m_comp, b"$C1.0*00\r\n")
     assert any(f == "compass:checksum" for f in _faults_soon(hw, t_new + 0.6))
     hw.write(ActuatorCommand(10, 0, 0, 0), t_new)
     assert b"ANDROS" in read_all(m_link)
     hw.close()
+
+
+def _poll_until(device, done, attempts: int = 50) -> list:
+    """Poll a non-blocking driver until ``done(out)``: a pty delivers a write a moment later."""
+    import select
+
+    out: list = []
+    for _ in range(attempts):
+        out += device.poll()
+        if done(out):
+            break
+        select.select([], [], [], 0.01)
+    return out
 
 
 def _faults_soon(hw, t):

@@ -272,7 +272,11 @@ class Controller:
                 request, "not in control" + (f" (held by {holder})" if holder else " (take control first)")
             )
             return
-        reason = handler(request)
+        try:
+            reason = handler(request)
+        except Exception as exc:  # a bug must not take the tick down: refuse, count, log
+            self.counters["errors"] += 1
+            reason = f"internal error: {type(exc).__name__}: {exc}"
         if reason:
             self._refuse(request, reason)
         else:
@@ -525,8 +529,16 @@ class Controller:
     # ------------------------------------------------------------------------------------- queries
     def _query(self, request: _Request) -> None:
         name = type(request.message).__name__
+        if name == "ReportHeartbeatPulse":  # a peer's liveness pulse: noted, never answered
+            self.counters["heartbeats"] += 1
+            return
         reply = getattr(self, f"_reply_{name}", None)
-        message = reply(request) if reply is not None else None
+        try:
+            message = reply(request) if reply is not None else None
+        except Exception as exc:  # as for commands: counted and logged, never raised into the tick
+            self.counters["errors"] += 1
+            self._event("dropped", why="error", message=name, error=f"{type(exc).__name__}: {exc}")
+            return
         if message is None:
             self.counters["unsupported"] += 1
             self._event("dropped", why="unsupported", message=name, component=request.component)
@@ -553,10 +565,6 @@ class Controller:
 
     def _reply_QueryHeartbeatPulse(self, request: _Request) -> jc.Message:
         return jc.ReportHeartbeatPulse()
-
-    def _reply_ReportHeartbeatPulse(self, request: _Request) -> None:
-        self.counters["heartbeats"] += 1
-        return None
 
     def _reply_QueryGlobalPose(self, request: _Request) -> jc.Message | None:
         if request.component not in (GLOBAL_POSE_SENSOR, IPD):

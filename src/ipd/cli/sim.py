@@ -30,6 +30,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--start-heading", type=float, default=None, help="robot heading at start, deg")
     parser.add_argument("--max-time", type=float, default=None, help="give up after this many sim seconds")
     parser.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    parser.add_argument(
+        "--record", metavar="FILE",
+        help="run through the Controller and write its trace (docs/trace_format.md) for replay, dot, plot",
+    )  # fmt: skip
 
 
 def parse_slip(spec: str):
@@ -67,7 +71,12 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError("--rise and --run must be positive and --steps at least 1")
     disturbances = [parse_slip(s) for s in args.slip]
     params = StairParams(args.rise, args.run, args.steps, args.heading)
-    summary = run_behavior(
+    simulate = run_behavior
+    if args.record:  # through the Controller, in the service's trace format (ipd.recording)
+        from ipd.cli.replay import sim_recorder
+
+        simulate = sim_recorder(args.record)
+    summary = simulate(
         args.direction,
         params,
         seed=args.seed,

@@ -1,0 +1,123 @@
+"""``ipd dot``: a tree with each node's status as Graphviz dot, svg or png.
+
+Three sources: a recorded trace at a tick (``--trace FILE --tick N`` or ``--at SECONDS``), the running
+service's status page (``--live HOST:PORT`` fetches its ``/tree.dot``), or the bare structure of a
+behaviour's tree (``--behavior ascend|descend --stairs RISE,RUN,STEPS,HEADING``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import urllib.error
+import urllib.request
+from pathlib import Path
+from typing import Any
+
+from ipd.cli import UsageError
+
+DEFAULT_STAIRS = "7,11,5,0"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--trace", metavar="FILE", help="a recorded trace (ipd run/sim --record)")
+    when = p.add_mutually_exclusive_group()
+    when.add_argument("--tick", type=int, metavar="N", help="the trace's tick N (default: the last)")
+    when.add_argument("--at", type=float, metavar="SECONDS", help="the trace's last tick at or before SECONDS")
+    p.add_argument("--live", metavar="HOST:PORT", help="the running service's status page (its /tree.dot)")
+    p.add_argument("--behavior", choices=("ascend", "descend"), help="the bare tree of a behaviour")
+    p.add_argument(
+        "--stairs",
+        metavar="RISE,RUN,STEPS,HEADING",
+        default=DEFAULT_STAIRS,
+        help=f"stairs for --behavior (in, in, count, deg); default {DEFAULT_STAIRS}",
+    )
+    p.add_argument("--controller", choices=("thesis", "predictive"), default="predictive", help="halt controller")
+    p.add_argument("-o", "--output", metavar="FILE", help="write here (default stdout)")
+    p.add_argument("--format", choices=("dot", "svg", "png"), default=None, help="default: from -o's suffix, else dot")
+
+
+def _format(args: argparse.Namespace) -> str:
+    if args.format:
+        return args.format
+    suffix = Path(args.output).suffix.lower().lstrip(".") if args.output else ""
+    return suffix if suffix in ("svg", "png") else "dot"
+
+
+def _from_trace(args: argparse.Namespace) -> str:
+    from ipd.dot import legend_title, tree_dot
+    from ipd.replay import load_trace
+    from ipd.trace import TraceError
+
+    try:
+        trace = load_trace(args.trace)
+    except TraceError as exc:
+        raise UsageError(str(exc)) from None
+    ticks = trace.ticks
+    if args.tick is not None:
+        chosen = [t for t in ticks if t.tick == args.tick]
+        if not chosen:
+            raise UsageError(f"{args.trace}: no tick {args.tick} (ticks {ticks[0].tick}..{ticks[-1].tick})")
+        item = chosen[0]
+    elif args.at is not None:
+        before = [t for t in ticks if t.t <= args.at]
+        if not before:
+            raise UsageError(f"{args.trace}: nothing at or before {args.at:g} s (starts at {ticks[0].t:g} s)")
+        item = before[-1]
+    else:
+        item = ticks[-1]
+    rows: list[dict[str, Any]] = item.line.get("tree") or []
+    return tree_dot(rows, title=legend_title(item.line))
+
+
+def _from_live(address: str) -> str:
+    url = f"http://{address}/tree.dot"
+    try:
+        with urllib.request.urlopen(url, timeout=5) as reply:
+            return reply.read().decode("utf-8")
+    except (urllib.error.URLError, OSError, ValueError) as exc:
+        reason = getattr(exc, "reason", exc)
+        raise UsageError(f"--live {address}: cannot fetch {url}: {reason}") from None
+
+
+def _bare(args: argparse.Namespace) -> str:
+    from ipd.cli.replay import parse_stairs
+    from ipd.dot import bare_rows, tree_dot
+
+    params = parse_stairs(args.stairs)
+    rows = bare_rows(args.behavior, params, controller=args.controller)
+    title = f"Set Behavior {1 if args.behavior == 'ascend' else 2}: {args.behavior} (structure)"
+    return tree_dot(rows, title=title)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ipd.dot import GraphvizMissing, render
+
+    sources = [s for s in ("trace", "live", "behavior") if getattr(args, s)]
+    if len(sources) != 1:
+        raise UsageError("give exactly one of --trace FILE, --live HOST:PORT or --behavior ascend|descend")
+    if (args.tick is not None or args.at is not None) and not args.trace:
+        raise UsageError("--tick and --at choose a tick of --trace FILE")
+    if args.trace:
+        text = _from_trace(args)
+    elif args.live:
+        text = _from_live(args.live)
+    else:
+        text = _bare(args)
+    fmt = _format(args)
+    try:
+        data = render(text, fmt)
+    except GraphvizMissing as exc:
+        raise UsageError(str(exc)) from None
+    except RuntimeError as exc:
+        raise UsageError(str(exc)) from None
+    if args.output:
+        try:
+            Path(args.output).write_bytes(data)
+        except OSError as exc:
+            raise UsageError(f"-o {args.output}: {exc.strerror or exc}") from None
+    elif fmt == "png":
+        sys.stdout.buffer.write(data)
+    else:
+        sys.stdout.write(data.decode("utf-8"))
+    return 0

@@ -1,0 +1,50 @@
+"""``ipd plot TRACE -o FILE.png``: a recorded trace on one time axis (IR, derivatives, heading,
+flippers, wrench, state and stage timeline; ``ipd.plot``)."""
+
+from __future__ import annotations
+
+import argparse
+
+from ipd.cli import UsageError
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("trace", metavar="TRACE", help="a trace (ipd run/sim --record)")
+    p.add_argument("-o", "--output", metavar="FILE.png", required=True, help="the picture to write")
+    p.add_argument("--from", dest="t_from", type=float, metavar="SECONDS", help="start of the time axis")
+    p.add_argument("--until", type=float, metavar="SECONDS", help="end of the time axis")
+    p.add_argument("--dpi", type=int, default=90)
+
+
+def run(args: argparse.Namespace) -> int:
+    try:
+        import matplotlib  # noqa: F401
+    except ModuleNotFoundError:
+        raise UsageError("plot needs matplotlib: pip install 'ipd[plot]'") from None
+    from ipd.plot import plot_trace
+    from ipd.replay import load_trace, profile_of
+    from ipd.trace import TraceError
+
+    try:
+        trace = load_trace(args.trace)
+        profile = profile_of(trace.header)
+    except TraceError as exc:
+        raise UsageError(str(exc)) from None
+    lines = [
+        tick.line
+        for tick in trace.ticks
+        if (args.t_from is None or tick.t >= args.t_from) and (args.until is None or tick.t <= args.until)
+    ]
+    if not lines:
+        raise UsageError(f"{args.trace}: no ticks between --from and --until")
+    h = trace.header
+    what = h.get("behaviour") or "run"
+    stairs = h.get("stairs") or {}
+    title = f"{args.trace}: {what}" + (
+        f", {stairs.get('steps')} steps of {stairs.get('rise_in'):g} x {stairs.get('run_in'):g} in" if stairs else ""
+    )
+    try:
+        plot_trace(lines, args.output, profile=profile, title=title, dpi=args.dpi)
+    except (OSError, ValueError) as exc:
+        raise UsageError(f"-o {args.output}: {exc}") from None
+    return 0

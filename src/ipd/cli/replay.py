@@ -1,0 +1,189 @@
+"""``ipd replay TRACE``: re-execute a recorded trace through the controller and compare, tick by tick.
+
+Exit 0 when every tick's outputs match the recording, 1 at the first tick that differs (printed
+with what differs), 2 for a trace that cannot be read (one line naming the file and line). A raw
+sensor log (CSV or JSON lines, ``docs/replay.md``) is replayed with ``--behavior`` and ``--stairs``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import sys
+from collections.abc import Callable, Iterator
+from typing import Any
+
+from ipd.cli import UsageError
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("trace", metavar="TRACE", help="a trace (ipd run/sim --record), or a raw sensor log")
+    p.add_argument("--until", type=float, metavar="SECONDS", help="stop after the tick at this time")
+    p.add_argument(
+        "--compare",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="compare every tick's outputs and tree statuses with the recording (default on)",
+    )
+    p.add_argument("--behavior", choices=("ascend", "descend"), help="raw sensor logs: the behaviour to run")
+    p.add_argument("--stairs", metavar="RISE,RUN,STEPS,HEADING", help="raw sensor logs: the stairs commanded")
+    p.add_argument("--controller", choices=("thesis", "predictive"), default="predictive", help="raw logs only")
+    p.add_argument("--record", metavar="FILE", help="raw sensor logs: write the re-execution as a trace")
+    p.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    p.add_argument(
+        "--progress",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="progress bar on stderr (default: only when stderr is a terminal and not --json)",
+    )
+
+
+def parse_stairs(text: str) -> Any:
+    """RISE,RUN,STEPS,HEADING (in, in, count, deg), as ``ipd run --stairs`` takes it."""
+    from ipd.stair_geometry import StairParams
+
+    parts = text.split(",")
+    if len(parts) != 4:
+        raise UsageError(f"--stairs wants RISE,RUN,STEPS,HEADING, got {text!r}")
+    try:
+        rise, run, steps, heading = float(parts[0]), float(parts[1]), int(parts[2]), float(parts[3])
+    except ValueError:
+        raise UsageError(f"--stairs wants numbers, got {text!r}") from None
+    if not (rise > 0 and run > 0 and steps >= 1):
+        raise UsageError(f"--stairs: rise and run must be > 0 and steps >= 1, got {text!r}")
+    return StairParams(rise, run, steps, heading % 360.0)
+
+
+@contextlib.contextmanager
+def progress_bar(show: bool, total: int, label: str) -> Iterator[Callable[[int], None] | None]:
+    """A rich progress bar on stderr, or nothing (never on stdout, so --json output stays clean)."""
+    if not show:
+        yield None
+        return
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+    with Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeRemainingColumn(),
+        console=Console(stderr=True),
+        transient=True,
+    ) as bar:
+        task = bar.add_task(label, total=total)
+        pending = [0]
+
+        def advance(n: int) -> None:
+            pending[0] += n
+            if pending[0] >= 200:  # redraws are costly; the bar refreshes on its own clock anyway
+                bar.advance(task, pending[0])
+                pending[0] = 0
+
+        yield advance
+
+
+def _show_progress(args: argparse.Namespace) -> bool:
+    if args.progress is not None:
+        return bool(args.progress)
+    return sys.stderr.isatty() and not args.json
+
+
+def _text_difference(first: dict[str, Any]) -> str:
+    lines = [f"tick {first['tick']} (t = {first['t']:.3f} s, {first['where']}) differs from the recording:"]
+    for d in first["differences"]:
+        lines.append(f"  {d['what']}: recorded {json.dumps(d['recorded'])}, replayed {json.dumps(d['replayed'])}")
+    return "\n".join(lines)
+
+
+def _replay_trace(args: argparse.Namespace) -> int:
+    from ipd.replay import load_trace, replay_trace
+    from ipd.trace import TraceError
+
+    if args.behavior or args.stairs or args.record:
+        raise UsageError("--behavior, --stairs and --record are for raw sensor logs; a trace carries its own")
+    try:
+        trace = load_trace(args.trace)
+        with progress_bar(_show_progress(args), len(trace.ticks), "replay") as advance:
+            report = replay_trace(trace, until=args.until, compare=args.compare, progress=advance)
+    except TraceError as exc:
+        raise UsageError(str(exc)) from None
+    if args.json:
+        print(json.dumps(report.as_json()))
+    elif report.first_difference is not None:
+        print(_text_difference(report.first_difference))
+    else:
+        verdict = "identical to the recording" if report.compared else "not compared"
+        print(
+            f"replayed {report.ticks} ticks ({report.t_start:.2f}-{report.t_end:.2f} s): {verdict}; "
+            f"final state {report.final_state}; {report.speed_x:.0f}x real time"
+        )
+    return 0 if report.identical else 1
+
+
+def _replay_raw(args: argparse.Namespace) -> int:
+    from ipd.recording import RecordingError
+    from ipd.replay import load_raw_log, replay_raw
+    from ipd.trace import TraceError
+
+    if not (args.behavior and args.stairs):
+        raise UsageError(f"{args.trace} is a raw sensor log: give --behavior ascend|descend and --stairs")
+    params = parse_stairs(args.stairs)
+    try:
+        frames = load_raw_log(args.trace)
+        with progress_bar(_show_progress(args), len(frames), "replay") as advance:
+            result = replay_raw(
+                frames,
+                args.behavior,
+                params,
+                log=args.trace,
+                controller=args.controller,
+                until=args.until,
+                record=args.record,
+                progress=advance,
+            )
+    except (TraceError, RecordingError) as exc:
+        raise UsageError(str(exc)) from None
+    except OSError as exc:
+        raise UsageError(f"--record {args.record}: {exc.strerror or exc}") from None
+    out = result.as_json()
+    if args.json:
+        print(json.dumps(out))
+    else:
+        print(
+            f"{args.behavior} over {result.ticks} logged ticks (to {result.t_end:.2f} s): "
+            f"{out['result'] or 'not finished'}, steps counted {result.steps_counted}, state {result.final_state}"
+        )
+        for stage in result.stages:
+            print(f"  {stage['t']:8.2f} s  stage {stage['stage']}: {stage['name']}")
+        for why in result.refused:
+            print(f"  refused: {why}")
+    return 0
+
+
+def run(args: argparse.Namespace) -> int:
+    from ipd.replay import sniff
+    from ipd.trace import TraceError
+
+    try:
+        kind = sniff(args.trace)
+    except TraceError as exc:
+        raise UsageError(str(exc)) from None
+    return _replay_trace(args) if kind == "trace" else _replay_raw(args)
+
+
+def sim_recorder(path: str) -> Callable[..., dict[str, Any]]:
+    """``ipd sim --record FILE``: :func:`ipd.recording.run_recorded` writing ``path``, with its
+    errors (stairs Set Behavior cannot carry, an unwritable file) as one-line usage errors."""
+    from ipd.recording import RecordingError, run_recorded
+
+    def simulate(direction: str, params: Any, **kwargs: Any) -> dict[str, Any]:
+        try:
+            return run_recorded(direction, params, path, **kwargs)
+        except RecordingError as exc:
+            raise UsageError(f"--record: {exc}") from None
+        except OSError as exc:
+            raise UsageError(f"--record {path}: {exc.strerror or exc}") from None
+
+    return simulate
