@@ -48,7 +48,10 @@ def node_label(row: dict[str, Any]) -> str:
     """Name (with its composite glyph), type and status, then feedback and the node's values."""
     glyph = _GLYPH.get(row.get("type", ""), "")
     status = str(row.get("status") or "INVALID")
-    lines = [f"{glyph} {row['name']}".strip(), f"{row.get('type', '')} \u00b7 {STATUS_TEXT.get(status, status.lower())}"]
+    lines = [
+        f"{glyph} {row['name']}".strip(),
+        f"{row.get('type', '')} \u00b7 {STATUS_TEXT.get(status, status.lower())}",
+    ]
     if row.get("stage") is not None:
         lines[1] += f" \u00b7 stage {row['stage']}"
     feedback = str(row.get("feedback") or "")
@@ -104,12 +107,13 @@ def legend_title(line: dict[str, Any]) -> str:
     return "  |  ".join(p for p in parts if p)
 
 
-def bare_rows(behavior: str, params: Any, profile: Any = None, controller: str = "predictive") -> list[dict[str, Any]]:
+def bare_rows(
+    behavior: str, params: Any, profile: Any = None, controller: str = "predictive"
+) -> list[dict[str, Any]]:
     """The snapshot of a freshly built tree (every node not visited): its bare structure."""
+    from ipd.profile import ANDROS
     from ipd.trees.builders import tree_for
     from ipd.trees.runner import BehaviorRunner
-
-    from ipd.profile import ANDROS
 
     profile = profile or ANDROS
     runner = BehaviorRunner(tree_for(behavior, params, profile, controller), profile, namespace="dot")

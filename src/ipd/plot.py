@@ -129,7 +129,9 @@ def plot_trace(
     _robust_ylim(ir, c["ir_front_in"] + c["ir_rear_in"])
     for when, event, count in s.steps:
         ir.axvline(when, color="green" if event > 0 else "red", lw=0.6, alpha=0.6)
-        ir.annotate(str(count), (when, 1.0), xycoords=("data", "axes fraction"), fontsize=7, ha="center", va="top")
+        ir.annotate(
+            str(count), (when, 1.0), xycoords=("data", "axes fraction"), fontsize=7, ha="center", va="top"
+        )
 
     d2.plot(t, c["d2_front"], lw=0.8, label="d2 front")
     d2.plot(t, c["d2_rear"], lw=0.8, label="d2 rear")

@@ -18,8 +18,6 @@ from collections.abc import Sequence
 from typing import Any
 
 import jaus_codec as jc
-from jaus_codec import Address
-
 from ipd.controller import Controller, Inbound
 from ipd.node import IPD
 from ipd.profile import ANDROS, PlatformProfile
@@ -27,6 +25,7 @@ from ipd.runner import TickLoop
 from ipd.simulate import SETTLE_S, default_max_time_s
 from ipd.stair_geometry import StairParams
 from ipd.trace import TraceWriter
+from jaus_codec import Address
 
 OCU_ADDRESS = Address(2, 1, 40, 1)  # a System Commander (RA 3.3 ID 40), as ``ipd send`` uses
 OCU_PEER = "127.0.0.1:0"  # nobody listens: replies are only recorded
@@ -79,7 +78,9 @@ class ScriptedOcu:
 
     def _datagram(self, message: jc.Message) -> Inbound:
         self.sequence += 1
-        data = jc.encode(message, destination=self.destination, source=OCU_ADDRESS, sequence_number=self.sequence)
+        data = jc.encode(
+            message, destination=self.destination, source=OCU_ADDRESS, sequence_number=self.sequence
+        )
         return Inbound(self.t_of(), data, OCU_PEER, "raw")
 
     def drain(self) -> list[Inbound]:
@@ -148,8 +149,8 @@ def run_recorded(
     loop.drain = ocu.drain
 
     limit = default_max_time_s(params) if max_time_s is None else max_time_s
-    max_ticks = int(math.ceil(limit * profile.tick_hz))
-    settle = int(round(SETTLE_S * profile.tick_hz))
+    max_ticks = math.ceil(limit * profile.tick_hz)
+    settle = round(SETTLE_S * profile.tick_hz)
     k, done_at, max_skew, reason = 0, None, 0.0, "timeout"
     last_runner = None
     try:
@@ -170,7 +171,9 @@ def run_recorded(
     truth = robot.truth
     result = ctrl.last_result or {}
     ok = result.get("result") == "SUCCESS"
-    why = "timeout" if reason == "timeout" else (failure_reason(last_runner) if last_runner and not ok else "")
+    why = (
+        "timeout" if reason == "timeout" else (failure_reason(last_runner) if last_runner and not ok else "")
+    )
     return {
         "direction": direction,
         "controller": controller,

@@ -25,14 +25,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from jaus_codec import Address
-
 from ipd.calibration import dwt_angle_deg, gp2d12_distance_in
 from ipd.controller import Controller, Inbound
 from ipd.frames import NEVER, STOP, ActuatorCommand, SensorFrame
 from ipd.profile import ANDROS, PROFILES, PlatformProfile
 from ipd.stair_geometry import StairParams
 from ipd.trace import TraceError, command_to_json, frame_from_json, read_trace, trace_parts
+from jaus_codec import Address
 
 MAX_DIFFERENCES = 8  # what differs on the first differing tick, at most this many items
 _TICK_KEYS = ("tick", "t", "frame", "inbound", "command")
@@ -115,7 +114,9 @@ def _tick_inputs(where: str, line: dict[str, Any]) -> tuple[SensorFrame, list[In
                 Inbound(float(item["t"]), bytes.fromhex(item["hex"]), str(item["peer"]), str(item["framing"]))
             )
         except (KeyError, TypeError, ValueError):
-            raise TraceError(f"{where}: inbound[{i}] is not a recorded datagram (t, peer, framing, hex)") from None
+            raise TraceError(
+                f"{where}: inbound[{i}] is not a recorded datagram (t, peer, framing, hex)"
+            ) from None
     return frame, inbox
 
 
@@ -138,7 +139,9 @@ def load_trace(path: str | os.PathLike[str]) -> Trace:
             raise TraceError(f"{where}: a tick after the end line")
         frame, inbox = _tick_inputs(where, line)
         if ticks and line["tick"] != ticks[-1].tick + 1:
-            raise TraceError(f"{where}: tick {line['tick']} follows tick {ticks[-1].tick} (a gap in the trace)")
+            raise TraceError(
+                f"{where}: tick {line['tick']} follows tick {ticks[-1].tick} (a gap in the trace)"
+            )
         ticks.append(TraceTick(where, line, frame, inbox))
     if header is None:
         raise TraceError(f"{path}: empty trace")
@@ -297,7 +300,7 @@ RAW_OPTIONAL = ("pitch_deg", "roll_deg")
 
 
 def sniff(path: str | os.PathLike[str]) -> str:
-    """"trace", "jsonl" (a raw log as JSON lines) or "csv", from the first non-blank line."""
+    """The kind of file: "trace", "jsonl" (a raw log as JSON lines) or "csv", from its first line."""
     try:
         with open(path, encoding="utf-8") as handle:
             for text in handle:
@@ -309,7 +312,9 @@ def sniff(path: str | os.PathLike[str]) -> str:
                         first = json.loads(text)
                     except ValueError:
                         raise TraceError(f"{path}:1: not a JSON line") from None
-                    is_trace = isinstance(first, dict) and first.get("kind") == "header" and "version" in first
+                    is_trace = (
+                        isinstance(first, dict) and first.get("kind") == "header" and "version" in first
+                    )
                     return "trace" if is_trace else "jsonl"
                 return "csv"
     except OSError as exc:
@@ -333,7 +338,11 @@ def _raw_rows(path: Path, kind: str) -> Iterator[tuple[int, dict[str, Any]]]:
                 raise TraceError(f"{path}:{number}: not a JSON object")
             yield number, row
         return
-    lines = [(n, s) for n, s in enumerate(text.splitlines(), start=1) if s.strip() and not s.lstrip().startswith("#")]
+    lines = [
+        (n, s)
+        for n, s in enumerate(text.splitlines(), start=1)
+        if s.strip() and not s.lstrip().startswith("#")
+    ]
     if not lines:
         raise TraceError(f"{path}: no rows")
     head_no, head = lines[0]

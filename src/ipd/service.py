@@ -198,6 +198,7 @@ class Service:
         self.signal_name: str | None = None
         self.loop_: TickLoop | None = None
         self.protocol: JausProtocol | None = None
+        self.http: Any = None  # optional read-only observer on this loop (ipd.status_http.StatusServer)
 
     def _on_signal(self, name: str) -> None:
         self.signal_name = name
@@ -216,6 +217,7 @@ class Service:
             log=log_event,
         )
         self.loop_ = tick
+        http = await self.http.start() if self.http is not None else None
         inbox = DatagramQueue(tick.now)
         tick.drain = inbox.drain
         transport, protocol = await loop.create_datagram_endpoint(
@@ -231,7 +233,7 @@ class Service:
             loop.add_signal_handler(sig, self._on_signal, sig.name)
         log.info("listening", bind=bound, node=str(self.controller.node.ipd), speed=self.options.speed)
         if self.options.print_address:
-            print(json.dumps({"bound": bound}), flush=True)
+            print(json.dumps({"bound": bound, **({"http": http} if http else {})}), flush=True)
         reason = "shutdown"
         try:
             stats = await tick.run(self.stop, self.options.max_ticks)
@@ -253,6 +255,8 @@ class Service:
                 self.trace.close()
             with contextlib.suppress(Exception):
                 self.hardware.close()
+            if self.http is not None:
+                await self.http.stop()
             summary = tick.stats.summary()
             summary.pop("histogram")
             log.info(

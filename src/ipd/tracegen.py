@@ -140,6 +140,86 @@ def _support_edge(stairs: Staircase, xc: float, length: float) -> tuple[tuple[fl
     return (xl, stairs.height(xc)), (xr, stairs.height(xc))  # pragma: no cover
 
 
+class ChassisPose:
+    """Where the chassis rests for a centre position ``xc``: (z of the contact line under the centre,
+    pitch in the stair frame), with the flippers doing what the protocols make them do.
+
+    On the flight and on the level the chassis is a plank on the upper convex hull of the profile
+    (:func:`chassis_line`: on the nosings, appendix B's frame). The transitions:
+
+    * ascent, foot: the front flippers are raised to beta (thesis 3.2.4, "aligned with beta"), so
+      their underside meets nosing 1 a run before the front axle does and lifts the nose; the pitch
+      is the higher of that contact's and the hull's, pivoting on the rear on the floor, up to beta
+      as the tracks come to rest on the nosings;
+    * ascent, apex: the centre passing the landing edge would drop the nose at once; the lowered
+      front flippers let it down onto the landing at ``PITCH_RATE_DEG_PER_IN``, pivoting on the edge;
+    * descent, edge: level on the landing until both beams have passed the landing edge (the jump end
+      of world sees), then the lowered front flippers carry the nose down, pivoting on the edge, to
+      beta over ``0.4 run`` of travel, before the front beam reaches the next nosing: the sensors
+      never pass a nosing while level (thesis 3.2.7);
+    * descent, foot: the nose meets the floor and the chassis levels out at most
+      ``PITCH_RATE_DEG_PER_IN`` (the rear flippers ease the rear off nosing 1).
+    """
+
+    def __init__(self, stairs: Staircase, mode: Mode, profile: PlatformProfile) -> None:
+        self.stairs, self.mode = stairs, mode
+        self.length = profile.chassis_length_in
+        self.half = self.length / 2
+        self.flipper = profile.flipper_length_in
+        self.beta = math.atan2(stairs.rise_in, stairs.run_in)
+        self.edge = stairs.nosing(stairs.steps)
+        self.tip_from = self.half - profile.ir_rear_x_in + 1.0  # front axle overhang: both beams past
+        self.tip_to = self.tip_from + 0.4 * stairs.run_in
+        self._x_prev: float | None = None
+
+    def at(self, xc: float, th_prev: float | None) -> tuple[float, float]:
+        x_prev, self._x_prev = self._x_prev, xc
+        ex, ez = self.edge
+        if self.mode == "descend" and xc > ex:
+            overhang = ex - (xc - self.half)
+            if overhang >= self.tip_from:
+                w = min(1.0, (overhang - self.tip_from) / (self.tip_to - self.tip_from))
+                th = self.beta * w * w * (3.0 - 2.0 * w)  # smoothstep: no jerk at either end
+                return ez + math.tan(th) * (xc - ex), th
+        # The plank's horizontal span at the last pitch (a fixed point: the pitch changes slowly).
+        span = self.length * math.cos(th_prev or 0.0)
+        a, b = _support_edge(self.stairs, xc, span)
+        target = math.atan((b[1] - a[1]) / (b[0] - a[0]))
+        if self.mode == "ascend" and target < self.beta - 1e-9:
+            target = max(target, self._flipper_contact(xc, a))
+        th = target
+        if th_prev is not None and x_prev is not None and abs(target) < abs(th_prev):
+            lim = math.radians(PITCH_RATE_DEG_PER_IN) * abs(xc - x_prev)
+            th = th_prev + max(-lim, min(lim, target - th_prev))
+        return a[1] + math.tan(th) * (xc - a[0]), th
+
+    def _flipper_contact(self, xc: float, pivot: tuple[float, float]) -> float:
+        """Highest pitch at which the raised front flipper's underside rests on a nosing ahead of the
+        front axle (0 if none is in reach), the chassis pivoting on its rear support ``pivot``."""
+        ax, az = pivot
+        phi = self.beta  # flipper raised by beta relative to the chassis (thesis 3.2.4)
+        best = 0.0
+        for k in range(1, self.stairs.steps + 1):
+            nx, nz = self.stairs.nosing(k)
+
+            def g(th: float, nx: float = nx, nz: float = nz) -> float:
+                fx = xc + self.half * math.cos(th)
+                fz = az + math.tan(th) * (xc - ax) + self.half * math.sin(th)
+                return (nx - fx) * math.sin(th + phi) - (nz - fz) * math.cos(th + phi)
+
+            fx0 = xc + self.half * math.cos(best)
+            if nx <= fx0 or nx - fx0 > self.flipper:
+                continue
+            if g(best) >= 0.0:  # already clear of this nosing at the best pitch so far
+                continue
+            lo, hi = best, self.beta
+            for _ in range(30):
+                mid = 0.5 * (lo + hi)
+                lo, hi = (mid, hi) if g(mid) < 0.0 else (lo, mid)
+            best = hi
+        return best
+
+
 class _Sensor:
     """Pose of one sensor on the chassis: ``offset`` along the chassis from its centre."""
 
@@ -177,7 +257,9 @@ def generate(spec: TraceSpec, profile: PlatformProfile = ANDROS) -> Trace:
     )
     x_top = stairs.landing_x_in
     if spec.mode == "ascend":
-        xc, x_goal = -half - 6.0 - float(rng.uniform(0, 10)), x_top + half + 8.0
+        # Level on the floor, the raised flippers a few inches short of meeting nosing 1.
+        xc = -half - spec.run_in - 4.0 - float(rng.uniform(0, 10))
+        x_goal = x_top + half + 8.0
     elif spec.mode == "descend":
         xc, x_goal = x_top + half + 6.0 + float(rng.uniform(0, 10)), -half - 8.0
     else:  # on the flight all the way: both plank ends on nosings
@@ -200,6 +282,10 @@ def generate(spec: TraceSpec, profile: PlatformProfile = ANDROS) -> Trace:
     slip_after = sorted(int(j) for j in rng.choice(np.arange(2, 4), len(spec.slips)))
     slips = list(zip(slip_after, spec.slips, strict=True))
     between_at = int(rng.integers(1, max(2, n_nosings)))
+    # How far past the nosing the front beam stops (a fraction of the sensor spacing), and how far
+    # it then backs off (a fraction of a step): anywhere in between, not one tuned case.
+    between_frac = float(rng.uniform(0.05, 0.8))
+    back_off = float(rng.uniform(0.2, 0.8)) * spec.run_in
     x_start = xc
     state, until, backing = "drive", 0.0, 0.0
     t = 0.0
@@ -209,25 +295,13 @@ def generate(spec: TraceSpec, profile: PlatformProfile = ANDROS) -> Trace:
     front_nosings_crossed = 0
     eow_t: float | None = None
     prev_dist = [math.inf, math.inf]
+    pose = ChassisPose(stairs, spec.mode, profile)
     th: float | None = None
-    x_prev = xc
     tail = int(1.0 / dt)  # a second at rest at the end, so late detections are inside the trace
     while tail > 0 and t < 600.0:
         if (x_goal - xc) * d <= 0:
             state, until, tail = "stop", math.inf, tail - 1
-        # The chassis pitch follows the hull's at most PITCH_RATE_DEG_PER_IN per inch travelled (the
-        # flippers lift it onto the first nosing and let it over the apex: the tilt is not a jump),
-        # pivoting on the support point behind the centre.
-        a, b = _support_edge(stairs, xc, length)
-        target = math.atan((b[1] - a[1]) / (b[0] - a[0]))
-        pivot = a if d > 0 else b  # the support behind the centre: the robot tips about it
-        if th is None:
-            th = target
-        else:
-            lim = math.radians(PITCH_RATE_DEG_PER_IN) * abs(xc - x_prev)
-            th += max(-lim, min(lim, target - th))
-        x_prev = xc
-        zc = pivot[1] + math.tan(th) * (xc - pivot[0])
+        zc, th = pose.at(xc, th)
         ts.append(t)
         pitch.append(math.degrees(th))
         for i, sensor in enumerate(sensors):
@@ -265,10 +339,15 @@ def generate(spec: TraceSpec, profile: PlatformProfile = ANDROS) -> Trace:
             if stop_at and done >= stop_at[0]:
                 stop_at.pop(0)
                 state, until = "stop", t + float(rng.uniform(0.5, 2.0))
-            elif spec.stop_between and between_at is not None and _between(crossings, between_at):
+            elif (
+                spec.stop_between
+                and between_at is not None
+                and _between(crossings, between_at)
+                and (t - crossings[-1][0]) * v >= between_frac * profile.ir_sensor_offset_in
+            ):
                 between_at = None
                 state, until = "stop", t + float(rng.uniform(0.5, 2.0))
-                backing = 0.4 * step_h if spec.reverse_between else 0.0
+                backing = back_off if spec.reverse_between else 0.0
             elif slips and front_nosings_crossed >= slips[0][0] and _mid_tread(crossings, dt, t, v, step_h):
                 _, k = slips.pop(0)
                 state, backing = "slip", k * step_h

@@ -23,7 +23,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--trace", metavar="FILE", help="a recorded trace (ipd run/sim --record)")
     when = p.add_mutually_exclusive_group()
     when.add_argument("--tick", type=int, metavar="N", help="the trace's tick N (default: the last)")
-    when.add_argument("--at", type=float, metavar="SECONDS", help="the trace's last tick at or before SECONDS")
+    when.add_argument(
+        "--at", type=float, metavar="SECONDS", help="the trace's last tick at or before SECONDS"
+    )
     p.add_argument("--live", metavar="HOST:PORT", help="the running service's status page (its /tree.dot)")
     p.add_argument("--behavior", choices=("ascend", "descend"), help="the bare tree of a behaviour")
     p.add_argument(
@@ -32,9 +34,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=DEFAULT_STAIRS,
         help=f"stairs for --behavior (in, in, count, deg); default {DEFAULT_STAIRS}",
     )
-    p.add_argument("--controller", choices=("thesis", "predictive"), default="predictive", help="halt controller")
+    p.add_argument(
+        "--controller", choices=("thesis", "predictive"), default="predictive", help="halt controller"
+    )
     p.add_argument("-o", "--output", metavar="FILE", help="write here (default stdout)")
-    p.add_argument("--format", choices=("dot", "svg", "png"), default=None, help="default: from -o's suffix, else dot")
+    p.add_argument(
+        "--format", choices=("dot", "svg", "png"), default=None, help="default: from -o's suffix, else dot"
+    )
 
 
 def _format(args: argparse.Namespace) -> str:

@@ -41,7 +41,9 @@ def run(args: argparse.Namespace) -> int:
     what = h.get("behaviour") or "run"
     stairs = h.get("stairs") or {}
     title = f"{args.trace}: {what}" + (
-        f", {stairs.get('steps')} steps of {stairs.get('rise_in'):g} x {stairs.get('run_in'):g} in" if stairs else ""
+        f", {stairs.get('steps')} steps of {stairs.get('rise_in'):g} x {stairs.get('run_in'):g} in"
+        if stairs
+        else ""
     )
     try:
         plot_trace(lines, args.output, profile=profile, title=title, dpi=args.dpi)

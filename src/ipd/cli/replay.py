@@ -28,7 +28,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--behavior", choices=("ascend", "descend"), help="raw sensor logs: the behaviour to run")
     p.add_argument("--stairs", metavar="RISE,RUN,STEPS,HEADING", help="raw sensor logs: the stairs commanded")
-    p.add_argument("--controller", choices=("thesis", "predictive"), default="predictive", help="raw logs only")
+    p.add_argument(
+        "--controller", choices=("thesis", "predictive"), default="predictive", help="raw logs only"
+    )
     p.add_argument("--record", metavar="FILE", help="raw sensor logs: write the re-execution as a trace")
     p.add_argument("--json", action="store_true", help="print the result as one JSON object")
     p.add_argument(
@@ -93,7 +95,9 @@ def _show_progress(args: argparse.Namespace) -> bool:
 def _text_difference(first: dict[str, Any]) -> str:
     lines = [f"tick {first['tick']} (t = {first['t']:.3f} s, {first['where']}) differs from the recording:"]
     for d in first["differences"]:
-        lines.append(f"  {d['what']}: recorded {json.dumps(d['recorded'])}, replayed {json.dumps(d['replayed'])}")
+        lines.append(
+            f"  {d['what']}: recorded {json.dumps(d['recorded'])}, replayed {json.dumps(d['replayed'])}"
+        )
     return "\n".join(lines)
 
 
@@ -153,7 +157,8 @@ def _replay_raw(args: argparse.Namespace) -> int:
     else:
         print(
             f"{args.behavior} over {result.ticks} logged ticks (to {result.t_end:.2f} s): "
-            f"{out['result'] or 'not finished'}, steps counted {result.steps_counted}, state {result.final_state}"
+            f"{out['result'] or 'not finished'}, steps counted {result.steps_counted}, "
+            f"state {result.final_state}"
         )
         for stage in result.stages:
             print(f"  {stage['t']:8.2f} s  stage {stage['stage']}: {stage['name']}")

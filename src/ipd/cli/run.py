@@ -60,6 +60,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         metavar="DEVICE@START+SECONDS",
         help="simulation only: a sensor (ir, dwt, compass) goes silent at START for SECONDS (repeatable)",
     )
+    http = p.add_mutually_exclusive_group()
+    http.add_argument(
+        "--http", metavar="HOST:PORT", default=None, help="the live status page (default 127.0.0.1:8080)"
+    )
+    http.add_argument("--no-http", action="store_true", help="serve no status page")
     p.add_argument("--max-ticks", type=int, default=None, help=argparse.SUPPRESS)
 
 
@@ -130,6 +135,12 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--bind: {exc}") from None
     if args.speed <= 0:
         raise UsageError("--speed must be positive")
+    http_bind = None
+    if not args.no_http:
+        try:
+            http_bind = parse_host_port(args.http or "127.0.0.1:8080")
+        except ValueError as exc:
+            raise UsageError(f"--http: {exc}") from None
     profile = config.profile if config else ANDROS
 
     if config is None:
@@ -205,8 +216,14 @@ def run(args: argparse.Namespace) -> int:
         max_ticks=args.max_ticks,
     )
     service = Service(controller, hardware, options, trace)
+    from ipd.status_http import ServiceStatus, StatusBindError, StatusServer
+
+    if http_bind is not None:  # a taken default port is a warning; a taken --http is an error
+        service.http = StatusServer(ServiceStatus(service), *http_bind, required=args.http is not None)
     try:
         asyncio.run(service.run())
+    except StatusBindError as exc:
+        raise UsageError(str(exc)) from None
     except OSError as exc:
         raise UsageError(f"cannot bind {bind}: {exc.strerror or exc}") from None
     finally:

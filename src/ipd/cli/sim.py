@@ -28,6 +28,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )  # fmt: skip
     parser.add_argument("--controller", choices=("thesis", "predictive"), default="predictive")
     parser.add_argument("--start-heading", type=float, default=None, help="robot heading at start, deg")
+    parser.add_argument("--start-offset", type=float, default=None, help="front axle to riser 1 / edge, in")
     parser.add_argument("--max-time", type=float, default=None, help="give up after this many sim seconds")
     parser.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     parser.add_argument(
@@ -83,6 +84,7 @@ def run(args: argparse.Namespace) -> int:
         controller=args.controller,
         disturbances=disturbances,
         start_heading_deg=args.start_heading,
+        start_offset_in=args.start_offset,
         max_time_s=args.max_time,
     )
     if args.json:

@@ -1,0 +1,186 @@
+"""``ipd campaign``: a Monte Carlo campaign of simulated climbs (issue 8), see docs/CAMPAIGN.md.
+
+Writes ``DIR/runs.jsonl`` (one JSON line per run, in completion order, flushed as each completes) and
+``DIR/summary.json``; prints one line. A progress bar goes to stderr when stderr is a terminal, never
+into piped output. Exit 0 when every run succeeded, 1 when some failed, 2 on bad arguments.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import sys
+import time
+from collections.abc import Callable, Iterator
+from concurrent.futures import Executor, ProcessPoolExecutor
+from contextlib import contextmanager
+from typing import Any
+
+from ipd.cli import UsageError
+
+_DASK = re.compile(r"^dask://([A-Za-z0-9_.\-]+|\[[0-9a-fA-F:]+\]):(\d{1,5})$")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from ipd.campaign import DEFAULT_SLIP_RATE
+
+    parser.add_argument("--runs", type=int, required=True, help="number of runs")
+    parser.add_argument("--seed", type=int, required=True, help="campaign seed (>= 0)")
+    parser.add_argument(
+        "--workers", type=int, default=os.cpu_count() or 1, help="local worker processes (default: CPUs)"
+    )
+    parser.add_argument("--out", default="out/campaign", metavar="DIR", help="output folder")
+    parser.add_argument(
+        "--executor", default="local", metavar="local|dask://HOST:PORT",
+        help="local processes (default) or a Dask distributed scheduler",
+    )  # fmt: skip
+    parser.add_argument(
+        "--slip-rate", type=float, default=DEFAULT_SLIP_RATE, metavar="P",
+        help=f"per run, chance of a yaw slip and, independently, of a slide down the flight "
+        f"(default {DEFAULT_SLIP_RATE})",
+    )  # fmt: skip
+    parser.add_argument("--controller", choices=("thesis", "predictive"), default="predictive")
+    parser.add_argument(
+        "--connect-timeout",
+        type=float,
+        default=10.0,
+        metavar="S",
+        help="dask: give up reaching the scheduler",
+    )
+
+
+def _check(args: argparse.Namespace) -> None:
+    if args.runs < 1:
+        raise UsageError(f"--runs must be at least 1, not {args.runs}")
+    if args.seed < 0:
+        raise UsageError(f"--seed must be >= 0, not {args.seed}")
+    if args.workers < 1:
+        raise UsageError(f"--workers must be at least 1, not {args.workers}")
+    if not 0.0 <= args.slip_rate <= 1.0:
+        raise UsageError(f"--slip-rate must be in [0, 1], not {args.slip_rate}")
+    if args.executor != "local" and not _DASK.match(args.executor):
+        raise UsageError(f"bad --executor {args.executor!r}: expected 'local' or dask://HOST:PORT")
+    if not args.connect_timeout > 0:
+        raise UsageError(f"--connect-timeout must be positive, not {args.connect_timeout}")
+    if os.path.exists(args.out) and not os.path.isdir(args.out):
+        raise UsageError(f"--out {args.out}: exists and is not a folder")
+
+
+@contextmanager
+def _executor(spec: str, workers: int, timeout_s: float) -> Iterator[Executor]:
+    """Local processes, or a Dask distributed Client's concurrent.futures face."""
+    if spec == "local":
+        pool = ProcessPoolExecutor(max_workers=workers)
+        try:
+            yield pool
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
+        return
+    try:
+        from distributed import Client
+    except ImportError:
+        raise UsageError("--executor dask:// needs the dask extra: pip install 'ipd[dask]'") from None
+    m = _DASK.match(spec)
+    assert m is not None
+    address = f"tcp://{m.group(1)}:{m.group(2)}"
+    try:
+        client = Client(address, timeout=timeout_s)
+    except (OSError, TimeoutError) as exc:
+        raise UsageError(f"--executor {spec}: cannot reach the scheduler ({exc})".splitlines()[0]) from None
+    try:
+        yield client.get_executor(pure=False)
+    finally:
+        client.close()
+
+
+@contextmanager
+def _progress(total: int) -> Iterator[Callable[[dict[str, Any]], None]]:
+    """A rich progress bar on stderr when it is a terminal; otherwise nothing is drawn."""
+    if not sys.stderr.isatty():
+        yield lambda rec: None
+        return
+    try:
+        from rich.console import Console
+        from rich.progress import (
+            BarColumn,
+            MofNCompleteColumn,
+            Progress,
+            TextColumn,
+            TimeElapsedColumn,
+            TimeRemainingColumn,
+        )
+    except ImportError:  # rich is optional: no bar, same output
+        yield lambda rec: None
+        return
+    columns = (
+        TextColumn("campaign"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("{task.fields[failed]} failed"),
+        TimeElapsedColumn(),
+        TimeRemainingColumn(),
+    )
+    with Progress(*columns, console=Console(stderr=True)) as bar:
+        task = bar.add_task("runs", total=total, failed=0)
+        failed = 0
+
+        def done(rec: dict[str, Any]) -> None:
+            nonlocal failed
+            failed += not rec["success"]
+            bar.update(task, advance=1, failed=failed)
+
+        yield done
+
+
+def run(args: argparse.Namespace) -> int:
+    from ipd import campaign
+
+    _check(args)
+    os.makedirs(args.out, exist_ok=True)
+    runs_path = os.path.join(args.out, "runs.jsonl")
+    scenarios = [
+        campaign.draw_scenario(args.seed, i, args.slip_rate, args.controller) for i in range(args.runs)
+    ]
+    t0 = time.monotonic()
+    try:
+        out = open(runs_path, "w", encoding="utf-8")  # noqa: SIM115 - closed below, written as runs finish
+    except OSError as exc:
+        raise UsageError(f"--out {args.out}: {exc.strerror or exc}") from None
+    with (
+        out,
+        _executor(args.executor, args.workers, args.connect_timeout) as pool,
+        _progress(args.runs) as on_done,
+    ):
+        records = campaign.run_campaign(scenarios, pool, out, on_done)
+    wall = time.monotonic() - t0
+    config = {
+        "seed": args.seed,
+        "runs": args.runs,
+        "slip_rate": args.slip_rate,
+        "controller": args.controller,
+        "executor": args.executor,
+        "workers": args.workers if args.executor == "local" else None,
+        "ranges": {
+            "rise_in": campaign.RISE_IN,
+            "run_in": campaign.RUN_IN,
+            "steps": campaign.STEPS,
+            "heading_deg": (0.0, 360.0),
+            "start_heading_off_deg": campaign.START_HEADING_OFF_DEG,
+            "start_offset_in": campaign.START_OFFSET_IN,
+            "yaw_slip_deg": campaign.YAW_SLIP_DEG,
+            "back_slip_steps": campaign.BACK_SLIP_STEPS,
+        },
+    }
+    summary = campaign.summarize(records, config)
+    summary["wall_time_s"] = round(wall, 2)
+    summary_path = os.path.join(args.out, "summary.json")
+    with open(summary_path, "w", encoding="utf-8") as f:
+        json.dump(summary, f, indent=2)
+        f.write("\n")
+    print(
+        f"{summary['runs']} runs, {summary['successes']} successes ({100 * summary['success_rate']:.1f} %), "
+        f"{len(summary['failure_classes'])} failure classes, {wall:.1f} s wall; {summary_path}"
+    )
+    return 0 if summary["successes"] == summary["runs"] else 1

@@ -1,0 +1,451 @@
+"""The operator console (``ipd ocu``): the thesis's curses OCU (ch. 3.1) on Textual.
+
+What it shows comes over JAUS, as any OCU would see it: Query Component Status (state and what
+runs), Query Behavior 1/2 (parameters, steps counted in parameter 4, protocol stage in parameter 6),
+Query Global Pose (heading) and Query Auxiliary Actuators (the commanded flipper angles). The
+service's status page (``/status``) adds what JAUS does not carry: the measured flipper angles and
+the behaviour tree with each node's status. Without the page the console still works on JAUS alone.
+
+Keys send the commands of ``ipd send`` through the same client (:class:`ipd.cli.send.OcuClient`):
+descend and shutdown ask for a confirmation first; emergency is one key (``e``) and needs no
+control. Every network call runs in a worker thread, so the screen never waits on the robot.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import threading
+import urllib.error
+import urllib.request
+from dataclasses import dataclass, field
+from typing import Any, ClassVar, Protocol
+
+from textual import work
+from textual.app import App, ComposeResult
+from textual.binding import Binding
+from textual.containers import Horizontal, Vertical
+from textual.markup import escape
+from textual.screen import ModalScreen
+from textual.widgets import Button, Footer, Header, Input, Label, RichLog, Static
+
+from ipd.lifecycle import EMERGENCY, FAILURE, INITIALIZE, READY, SHUTDOWN, STANDBY
+
+STATE_NAMES = {
+    INITIALIZE: "Initialize",
+    READY: "Ready",
+    STANDBY: "Standby",
+    SHUTDOWN: "Shutdown",
+    FAILURE: "Failure",
+    EMERGENCY: "Emergency",
+}
+RUNNING_NAMES = {0: "idle", 1: "aux actuators", 2: "ascend (Set Behavior 1)", 3: "descend (Set Behavior 2)"}
+STATUS_GLYPH = {
+    "SUCCESS": "[green]✔[/]",
+    "FAILURE": "[red]✘[/]",
+    "RUNNING": "[yellow]●[/]",
+    "INVALID": "[dim]·[/]",
+}
+POLL_S = 0.5
+WRENCH_STEP_PCT = 25.0
+
+
+@dataclass(frozen=True)
+class Stairs:
+    """Set Behavior parameters 1, 2, 3 and 5 (thesis table 3-6)."""
+
+    rise_in: int = 7
+    run_in: int = 11
+    steps: int = 12
+    heading_deg: float = 0.0
+
+    def __str__(self) -> str:
+        return (
+            f"rise {self.rise_in} in, run {self.run_in} in, {self.steps} steps, "
+            f"heading {self.heading_deg:g} deg"
+        )
+
+
+@dataclass
+class Telemetry:
+    """One poll of the robot."""
+
+    state: str | None = None
+    running: str | None = None
+    step_count: int | None = None
+    stage: int | None = None
+    stage_name: str | None = None
+    heading_deg: float | None = None
+    flippers_deg: tuple[float | None, float | None] = (None, None)  # measured (status page)
+    aux_commanded_deg: tuple[float | None, float | None] = (None, None)  # last commanded (JAUS)
+    tree: list[dict[str, Any]] | None = None  # None: no status page
+    error: str | None = None
+    page_error: str | None = None
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+class OcuLink(Protocol):
+    """The console's view of the robot; :class:`JausLink` is the real one, tests pass a fake."""
+
+    def poll(self) -> Telemetry: ...
+
+    def perform(self, command: str, **params: Any) -> dict[str, Any]: ...
+
+    def close(self) -> None: ...
+
+
+class JausLink:
+    """:class:`OcuLink` over JAUS UDP (the ``ipd send`` client) plus the optional status page."""
+
+    def __init__(self, client: Any, status_url: str | None = None, http_timeout: float = 1.0) -> None:
+        import jaus_codec as jc
+
+        self.jc = jc
+        self.client = client
+        self.status_url = status_url
+        self.http_timeout = http_timeout
+        self._lock = threading.Lock()  # one conversation at a time on the one socket
+
+    def close(self) -> None:
+        self.client.close()
+
+    # -- reading --------------------------------------------------------------------------------------
+    def poll(self) -> Telemetry:
+        from ipd.cli.send import GPOS, IPD, NoReply
+
+        jc, ocu = self.jc, self.client
+        out = Telemetry()
+        try:
+            with self._lock:
+                status = ocu.query(jc.QueryComponentStatus(), IPD, jc.ReportComponentStatus)["fields"]
+                code, secondary = status["primary_status_code"], status.get("secondary_status_code", 0)
+                out.state = STATE_NAMES.get(code, f"status {code}")
+                out.running = RUNNING_NAMES.get(secondary, f"code {secondary}") if code == READY else None
+                if code == READY and secondary in (2, 3):
+                    report = ocu.query(jc.QueryBehavior(behavior=secondary - 1), IPD, jc.ReportBehavior)
+                    fields_ = report["fields"]
+                    if fields_.get("presence_vector"):
+                        out.step_count = fields_.get("parameter_4")
+                        stage = fields_.get("parameter_6")
+                        out.stage = int(stage) if stage is not None else None
+                        out.extra["parameters"] = {
+                            k: fields_.get(k)
+                            for k in ("parameter_1", "parameter_2", "parameter_3", "parameter_5")
+                        }
+                pose = ocu.query(jc.QueryGlobalPose(presence_vector=0xFFFF), GPOS, jc.ReportGlobalPose)[
+                    "fields"
+                ]
+                yaw = pose.get("yaw_rad")
+                out.heading_deg = math.degrees(yaw) % 360.0 if yaw is not None else None
+                aux = ocu.query(jc.QueryAuxiliaryActuators(), IPD, jc.ReportAuxiliaryActuators)["fields"]
+                out.aux_commanded_deg = tuple(  # type: ignore[assignment]
+                    math.degrees(aux[f"aux_actuator_{k}"])
+                    if aux.get(f"aux_actuator_{k}") is not None
+                    else None
+                    for k in (5, 6)
+                )
+        except NoReply as exc:
+            out.error = str(exc)
+        except OSError as exc:
+            out.error = f"network: {exc.strerror or exc}"
+        if self.status_url:
+            self._page(out)
+        return out
+
+    def _page(self, out: Telemetry) -> None:
+        try:
+            with urllib.request.urlopen(self.status_url, timeout=self.http_timeout) as reply:
+                page = json.loads(reply.read().decode("utf-8"))
+        except (urllib.error.URLError, OSError, ValueError) as exc:
+            out.page_error = f"status page {self.status_url}: {getattr(exc, 'reason', exc)}"
+            return
+        flippers = page.get("flippers") or {}
+        out.flippers_deg = (flippers.get("front_deg"), flippers.get("rear_deg"))
+        out.tree = page.get("tree") or []
+        out.stage_name = page.get("stage_name")
+        if out.step_count is None and page.get("behaviour") in ("Behavior1", "Behavior2"):
+            out.step_count = page.get("step_count")
+        if out.heading_deg is None:
+            out.heading_deg = page.get("heading_deg")
+
+    # -- commanding -----------------------------------------------------------------------------------
+    def perform(self, command: str, **params: Any) -> dict[str, Any]:
+        """One ``ipd send`` command; the reply as ``ipd send`` prints it."""
+        from ipd.cli.send import IPD, PD, NoReply
+
+        jc, ocu = self.jc, self.client
+        simple = {
+            "standby": jc.Standby,
+            "resume": jc.Resume,
+            "reset": jc.Reset,
+            "clear-emergency": jc.ClearEmergency,
+            "shutdown": jc.Shutdown,
+        }
+        try:
+            with self._lock:
+                if command in simple:
+                    return ocu.command(simple[command](), IPD)
+                if command == "emergency":
+                    return ocu.command(jc.SetEmergency(emergency_code=1), IPD, take_control=False)
+                if command == "set-behavior":
+                    s: Stairs = params["stairs"]
+                    message = jc.SetBehavior(
+                        behavior=params["behavior"],
+                        presence_vector=0b10111,  # parameters 1, 2, 3 and 5 (table 3-6)
+                        parameter_1=s.rise_in,
+                        parameter_2=s.run_in,
+                        parameter_3=s.steps,
+                        parameter_5=s.heading_deg,
+                    )
+                    return ocu.command(message, IPD)
+                if command == "set-aux":
+                    pv, values = 0, {}
+                    for bit, k, key in ((4, 5, "front_deg"), (5, 6, "rear_deg")):
+                        if params.get(key) is not None:
+                            pv |= 1 << bit
+                            values[f"aux_actuator_{k}"] = math.radians(params[key])
+                    return ocu.command(jc.SetAuxiliaryActuators(presence_vector=pv, **values), IPD)
+                if command == "wrench":
+                    message = jc.SetWrenchEffort(
+                        presence_vector=0b100001,
+                        propulsive_linear_x=params.get("linear", 0.0),
+                        propulsive_rotational_z=params.get("turn", 0.0),
+                    )
+                    return ocu.command(message, PD)
+        except NoReply as exc:
+            return {"message": command, "error": str(exc)}
+        except OSError as exc:
+            return {"message": command, "error": f"network: {exc.strerror or exc}"}
+        raise ValueError(f"unknown command {command!r}")
+
+
+# ------------------------------------------------------------------------------------------- screens
+class ConfirmScreen(ModalScreen[bool]):
+    """A yes/no question; ``y``/Enter on Yes confirms, ``n``/Escape cancels."""
+
+    BINDINGS: ClassVar = [Binding("y", "answer(True)", "yes"), Binding("n,escape", "answer(False)", "no")]
+    DEFAULT_CSS = """
+    ConfirmScreen { align: center middle; }
+    #dialog { width: 64; height: auto; border: thick $warning; padding: 1 2; background: $surface; }
+    #dialog Horizontal { height: auto; margin-top: 1; }
+    #dialog Button { margin-right: 2; }
+    """
+
+    def __init__(self, question: str) -> None:
+        super().__init__()
+        self.question = question
+
+    def compose(self) -> ComposeResult:
+        with Vertical(id="dialog"):
+            yield Label(self.question, id="question")
+            with Horizontal():
+                yield Button("Yes (y)", id="yes", variant="warning")
+                yield Button("No (n)", id="no", variant="primary")
+
+    def on_button_pressed(self, event: Button.Pressed) -> None:
+        self.dismiss(event.button.id == "yes")
+
+    def action_answer(self, answer: bool) -> None:
+        self.dismiss(answer)
+
+
+class AuxScreen(ModalScreen[tuple[float | None, float | None] | None]):
+    """Front (aux 5) and rear (aux 6) flipper targets in degrees; empty leaves one alone."""
+
+    BINDINGS: ClassVar = [Binding("escape", "cancel", "cancel")]
+    DEFAULT_CSS = """
+    AuxScreen { align: center middle; }
+    #aux { width: 60; height: auto; border: thick $accent; padding: 1 2; background: $surface; }
+    """
+
+    def compose(self) -> ComposeResult:
+        with Vertical(id="aux"):
+            yield Label("Set Auxiliary Actuators (degrees; empty = leave alone), Enter sends")
+            yield Input(placeholder="front track (aux 5)", id="front")
+            yield Input(placeholder="rear track (aux 6)", id="rear")
+            yield Label("", id="aux-error")
+
+    def on_input_submitted(self, event: Input.Submitted) -> None:
+        values: list[float | None] = []
+        for name in ("front", "rear"):
+            text = self.query_one(f"#{name}", Input).value.strip()
+            try:
+                values.append(float(text) if text else None)
+            except ValueError:
+                self.query_one("#aux-error", Label).update(f"{name}: not a number: {text!r}")
+                return
+        if values == [None, None]:
+            self.query_one("#aux-error", Label).update("give a front or a rear angle")
+            return
+        self.dismiss((values[0], values[1]))
+
+    def action_cancel(self) -> None:
+        self.dismiss(None)
+
+
+# ----------------------------------------------------------------------------------------------- app
+def tree_text(rows: list[dict[str, Any]] | None, page_error: str | None = None) -> str:
+    """The behaviour tree as indented lines with a status glyph and the node's feedback."""
+    if rows is None:
+        return f"[dim]{page_error or 'no status page: the tree needs ipd run --http'}[/]"
+    if not rows:
+        return "[dim]no tree running[/]"
+    depth: dict[int, int] = {}
+    lines = []
+    for row in rows:
+        parent = row.get("parent")
+        depth[row["id"]] = 0 if parent is None else depth.get(parent, 0) + 1
+        glyph = STATUS_GLYPH.get(str(row.get("status")), "?")
+        feedback = str(row.get("feedback") or "")
+        name = escape(str(row.get("name", "")))
+        line = f"{'  ' * depth[row['id']]}{glyph} {name}"
+        if feedback:
+            line += f"  [dim]{escape(feedback)}[/]"
+        lines.append(line)
+    return "\n".join(lines)
+
+
+def _deg(value: float | None) -> str:
+    return "-" if value is None else f"{value:.1f} deg"
+
+
+class OcuApp(App[int]):
+    """Live state on top, the tree below, replies in a log; keys in the footer."""
+
+    TITLE = "ipd ocu"
+    CSS = """
+    #live { height: auto; border: round $primary; padding: 0 1; }
+    #live Static { width: 1fr; }
+    #tree { height: 1fr; border: round $secondary; padding: 0 1; overflow-y: auto; }
+    #log { height: 8; border: round $panel; }
+    """
+    BINDINGS: ClassVar = [
+        Binding("a", "ascend", "ascend"),
+        Binding("d", "descend", "descend"),
+        Binding("e", "emergency", "EMERGENCY", priority=True),
+        Binding("c", "command('clear-emergency')", "clear emerg."),
+        Binding("x", "aux", "flippers"),
+        Binding("s", "command('standby')", "standby"),
+        Binding("r", "command('resume')", "resume"),
+        Binding("R", "command('reset')", "reset"),
+        Binding("S", "shutdown", "shutdown"),
+        Binding("up", "wrench(1, 0)", "drive", show=False),
+        Binding("down", "wrench(-1, 0)", "back", show=False),
+        Binding("left", "wrench(0, -1)", "left", show=False),
+        Binding("right", "wrench(0, 1)", "right", show=False),
+        Binding("space", "wrench(0, 0)", "stop wrench", show=False),
+        Binding("q", "quit", "quit"),
+    ]
+
+    def __init__(
+        self, link: OcuLink, stairs: Stairs = Stairs(), poll_s: float = POLL_S, target: str = ""
+    ) -> None:
+        super().__init__()
+        self.link = link
+        self.stairs = stairs
+        self.poll_s = poll_s
+        self.target = target
+        self.telemetry = Telemetry()
+        self.replies: list[dict[str, Any]] = []  # every command's reply, in order (tests read it)
+        self.polls = 0
+
+    def compose(self) -> ComposeResult:
+        yield Header()
+        with Vertical(id="live"):
+            yield Static("state: -", id="state")
+            yield Static("behaviour: -", id="behaviour")
+            yield Static("steps counted: -", id="steps")
+            yield Static("heading: -", id="heading")
+            yield Static("flippers: -", id="flippers")
+            yield Static(f"stairs for a/d: {self.stairs}", id="stairs")
+        yield Static("", id="tree")
+        yield RichLog(id="log", markup=False, wrap=True)
+        yield Footer()
+
+    def on_mount(self) -> None:
+        self.sub_title = self.target
+        self.poll()
+        self.set_interval(self.poll_s, self.poll)
+
+    def on_unmount(self) -> None:
+        self.link.close()
+
+    # -- live view ------------------------------------------------------------------------------------
+    @work(thread=True, exclusive=True, group="poll")
+    def poll(self) -> None:
+        telemetry = self.link.poll()
+        self.call_from_thread(self.show, telemetry)
+
+    def show(self, t: Telemetry) -> None:
+        self.telemetry = t
+        self.polls += 1
+        state = t.state or "-"
+        if t.error:
+            state += f"  [red]({t.error})[/]"
+        elif t.state == "Emergency":
+            state = "[reverse red] EMERGENCY [/]"
+        self.query_one("#state", Static).update(f"state: {state}")
+        stage = f", stage {t.stage}" if t.stage is not None else ""
+        stage += f": {t.stage_name}" if t.stage_name else ""
+        self.query_one("#behaviour", Static).update(f"behaviour: {t.running or '-'}{stage}")
+        self.query_one("#steps", Static).update(
+            f"steps counted: {'-' if t.step_count is None else t.step_count}"
+        )
+        self.query_one("#heading", Static).update(f"heading: {_deg(t.heading_deg)}")
+        front, rear = t.flippers_deg
+        cf, cr = t.aux_commanded_deg
+        self.query_one("#flippers", Static).update(
+            f"flippers: front {_deg(front)}, rear {_deg(rear)}"
+            f"   (commanded: front {_deg(cf)}, rear {_deg(cr)})"
+        )
+        self.query_one("#tree", Static).update(tree_text(t.tree, t.page_error))
+
+    # -- commands -------------------------------------------------------------------------------------
+    def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
+        """While a dialog is open only its own keys and emergency act (no ascend behind a question)."""
+        return not (isinstance(self.screen, ModalScreen) and action not in ("emergency", "quit"))
+
+    @work(thread=True, group="command")
+    def send(self, command: str, params: dict[str, Any] | None = None) -> None:
+        reply = self.link.perform(command, **(params or {}))
+        self.call_from_thread(self._replied, command, reply)
+
+    def _replied(self, command: str, reply: dict[str, Any]) -> None:
+        self.replies.append({"command": command, **reply})
+        self.query_one("#log", RichLog).write(f"{command}: {json.dumps(reply)}")
+        self.poll()
+
+    def action_command(self, command: str) -> None:
+        self.send(command)
+
+    def action_emergency(self) -> None:
+        self.send("emergency")
+
+    def action_ascend(self) -> None:
+        self.send("set-behavior", {"behavior": 1, "stairs": self.stairs})
+
+    def action_descend(self) -> None:
+        def answered(yes: bool | None) -> None:
+            if yes:
+                self.send("set-behavior", {"behavior": 2, "stairs": self.stairs})
+            else:
+                self.query_one("#log", RichLog).write("descend: cancelled")
+
+        self.push_screen(ConfirmScreen(f"Descend the stairs?\n{self.stairs}"), answered)
+
+    def action_shutdown(self) -> None:
+        def answered(yes: bool | None) -> None:
+            if yes:
+                self.send("shutdown")
+
+        self.push_screen(ConfirmScreen("Shut the IPD down? (the service exits)"), answered)
+
+    def action_aux(self) -> None:
+        def answered(values: tuple[float | None, float | None] | None) -> None:
+            if values is not None:
+                self.send("set-aux", {"front_deg": values[0], "rear_deg": values[1]})
+
+        self.push_screen(AuxScreen(), answered)
+
+    def action_wrench(self, linear: int, turn: int) -> None:
+        self.send("wrench", {"linear": linear * WRENCH_STEP_PCT, "turn": turn * WRENCH_STEP_PCT})

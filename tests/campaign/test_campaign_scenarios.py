@@ -1,0 +1,194 @@
+"""Scenario drawing, success rule, failure classes and the summary of ``ipd.campaign`` (in process)."""
+
+from __future__ import annotations
+
+import argparse
+import io
+import json
+import shlex
+from concurrent.futures import ThreadPoolExecutor
+
+import pytest
+
+from ipd import campaign
+from ipd.campaign import Scenario, draw_scenario, failure_class, is_success, run_seed, summarize
+from ipd.cli import sim as sim_cli
+
+DRAWS = [draw_scenario(7, i) for i in range(400)]
+
+
+def test_run_seed_is_a_function_of_campaign_seed_and_index():
+    assert run_seed(1, 5) == run_seed(1, 5)
+    seeds = {run_seed(1, i) for i in range(1000)}
+    assert len(seeds) == 1000
+    assert run_seed(1, 5) != run_seed(2, 5)
+    assert all(0 <= s < 2**32 for s in seeds)
+
+
+def test_same_seed_and_index_draw_the_same_scenario():
+    assert draw_scenario(7, 3) == DRAWS[3]
+    assert draw_scenario(8, 3) != DRAWS[3]
+
+
+@pytest.mark.parametrize("s", DRAWS[:: 400 // 40], ids=lambda s: f"run{s.index}")
+def test_scenario_within_the_issue_ranges(s: Scenario):
+    assert s.direction in ("ascend", "descend")
+    assert campaign.RISE_IN[0] <= s.rise_in <= campaign.RISE_IN[1]
+    assert campaign.RUN_IN[0] <= s.run_in <= campaign.RUN_IN[1]
+    assert campaign.STEPS[0] <= s.steps <= campaign.STEPS[1]
+    assert 0.0 <= s.heading_deg < 360.0 + 1e-9
+    assert campaign.START_OFFSET_IN[0] <= s.start_offset_in <= campaign.START_OFFSET_IN[1]
+    off = (s.start_heading_deg - s.heading_deg + 180.0) % 360.0 - 180.0
+    assert abs(off) <= campaign.START_HEADING_OFF_DEG + 0.11  # both rounded to 0.1 deg
+
+
+def test_draws_cover_the_ranges():
+    assert {s.direction for s in DRAWS} == {"ascend", "descend"}
+    steps = {s.steps for s in DRAWS}
+    assert min(steps) == campaign.STEPS[0] and max(steps) == campaign.STEPS[1]
+    assert min(s.heading_deg for s in DRAWS) < 30 and max(s.heading_deg for s in DRAWS) > 330
+    offs = [abs((s.start_heading_deg - s.heading_deg + 180.0) % 360.0 - 180.0) for s in DRAWS]
+    assert max(offs) > 100
+
+
+def _slips(s: Scenario, kind: str) -> list[tuple[int, float]]:
+    out = []
+    for spec in s.slips:
+        k, at, amount = spec.split(":")
+        if k == kind:
+            out.append((int(at), float(amount)))
+    return out
+
+
+def test_slip_rate_zero_and_one():
+    assert all(not draw_scenario(3, i, slip_rate=0.0).slips for i in range(100))
+    every = [draw_scenario(3, i, slip_rate=1.0) for i in range(100)]
+    assert all(len(_slips(s, "yaw")) == 1 and len(_slips(s, "back")) == 1 for s in every)
+
+
+def test_slip_rate_is_the_stated_rate():
+    n = 400
+    yaw = sum(bool(_slips(s, "yaw")) for s in DRAWS)
+    back = sum(bool(_slips(s, "back")) for s in DRAWS)
+    expect, sd = n * campaign.DEFAULT_SLIP_RATE, (n * 0.25 * 0.75) ** 0.5
+    assert abs(yaw - expect) < 4 * sd and abs(back - expect) < 4 * sd
+
+
+def test_slips_stay_on_the_flight_and_within_range():
+    for i in range(300):
+        s = draw_scenario(11, i, slip_rate=1.0)
+        ((at, deg),) = _slips(s, "yaw")
+        assert 1 <= at <= s.steps
+        assert campaign.YAW_SLIP_DEG[0] - 0.05 <= abs(deg) <= campaign.YAW_SLIP_DEG[1] + 0.05
+        ((at, n),) = _slips(s, "back")
+        assert n == int(n) and campaign.BACK_SLIP_STEPS[0] <= n <= campaign.BACK_SLIP_STEPS[1]
+        if s.direction == "ascend":  # slides back from nosing `at`: stays at or above nosing 1
+            assert 2 <= at <= s.steps and n <= at - 1
+        else:  # slides forward from nosing `at`: stays at or before the last nosing
+            assert 1 <= at <= s.steps - 1 and at + n <= s.steps
+
+
+def _sim_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser()
+    sim_cli.add_arguments(parser)
+    return parser
+
+
+@pytest.mark.parametrize("i", [0, 1, 2, 5, 17])
+def test_command_is_ipd_sim_with_the_scenario_values(i: int):
+    s = draw_scenario(5, i, slip_rate=0.6, controller="thesis" if i == 17 else "predictive")
+    argv = shlex.split(s.command())
+    assert argv[:2] == ["ipd", "sim"]
+    a = _sim_parser().parse_args(argv[2:])
+    assert (a.direction, a.rise, a.run, a.steps, a.heading) == (
+        s.direction,
+        s.rise_in,
+        s.run_in,
+        s.steps,
+        s.heading_deg,
+    )
+    assert (a.seed, a.start_offset, a.start_heading) == (s.seed, s.start_offset_in, s.start_heading_deg)
+    assert tuple(a.slip) == s.slips and a.controller == s.controller and a.json
+    assert [sim_cli.parse_slip(x) for x in a.slip] == s.disturbances()
+
+
+OK = {"result": "SUCCESS", "steps": 5, "steps_counted": 5, "steps_true": 5, "hazards": [], "reason": ""}
+
+
+def test_success_needs_result_exact_count_and_no_hazard():
+    assert is_success(OK) and failure_class(OK) == ""
+    wrong = {**OK, "steps_counted": 4}
+    assert not is_success(wrong) and failure_class(wrong) == "count error"
+    lost = {**OK, "steps_true": 6, "steps_counted": 6}
+    assert not is_success(lost)
+    hazard = {**OK, "hazards": [{"kind": "nose_drop", "t": 1.0, "detail": "x"}]}
+    assert not is_success(hazard) and failure_class(hazard) == "hazard: nose_drop"
+    failed = {**OK, "result": "FAILURE", "reason": "skew +27.3 deg", "stage_name": "A2.3 drive"}
+    assert failure_class(failed) == "failure: skew # deg (stage A2.3 drive)"
+    other = {**failed, "reason": "skew -31.0 deg"}
+    assert failure_class(other) == failure_class(failed)  # grouped by reason, numbers aside
+
+
+def _record(run: int, ok: bool, **kw) -> dict:
+    summary = {**OK, "direction": "ascend", "protocol": 1, "final_heading_error_deg": -2.0, **kw}
+    if not ok:
+        summary.setdefault("steps_counted", 4)
+    return {
+        "run": run,
+        "seed": 100 + run,
+        "success": is_success(summary),
+        "failure_class": failure_class(summary),
+        "scenario": {"direction": summary["direction"], "slips": []},
+        "reproduce": f"ipd sim ascend --seed {100 + run}",
+        **summary,
+    }
+
+
+def test_summary_counts_rates_and_failures():
+    recs = [
+        _record(0, True),
+        _record(1, False, steps_counted=6, protocol=2),
+        _record(2, True, direction="descend", final_heading_error_deg=4.0),
+        _record(3, False, hazards=[{"kind": "tip_over_risk", "t": 2.0, "detail": ""}], direction="descend"),
+    ]
+    s = summarize(recs, {"seed": 1})
+    assert (s["runs"], s["successes"], s["success_rate"]) == (4, 2, 0.5)
+    assert s["by_protocol"]["1"] == {"runs": 3, "successes": 2, "success_rate": round(2 / 3, 4)}
+    assert s["by_direction"]["descend"]["successes"] == 1
+    assert s["count_errors"] == {"runs": 1, "by_error": {"+1": 1}}
+    assert s["hazards_by_kind"] == {"tip_over_risk": 1}
+    assert s["final_heading_error_deg"]["all"]["max"] == 4.0
+    assert s["final_heading_error_deg"]["all"]["mean"] == pytest.approx(2.5)
+    assert {f["run"] for f in s["failures"]} == {1, 3}
+    assert all(f["reproduce"].startswith("ipd sim ") and f["seed"] for f in s["failures"])
+    assert sum(c["count"] for c in s["failure_classes"].values()) == 2
+    json.dumps(s)  # serialisable
+
+
+def test_a_crashing_run_is_an_error_record_not_a_crash(monkeypatch):
+    import ipd.simulate
+
+    def boom(*a, **k):
+        raise RuntimeError("world fell over")
+
+    monkeypatch.setattr(ipd.simulate, "run_behavior", boom)
+    rec = campaign.run_one(draw_scenario(1, 0))
+    assert rec["result"] == "ERROR" and not rec["success"]
+    assert rec["failure_class"].startswith("error: RuntimeError")
+    s = summarize([rec], {})
+    assert s["errors"] == 1 and s["successes"] == 0
+
+
+def test_run_campaign_writes_one_flushed_line_per_run(monkeypatch):
+    import ipd.simulate
+
+    monkeypatch.setattr(ipd.simulate, "run_behavior", lambda d, p, **k: {**OK, "steps": p.steps})
+    scenarios = [draw_scenario(2, i) for i in range(5)]
+    out = io.StringIO()
+    seen = []
+    with ThreadPoolExecutor(2) as pool:
+        recs = campaign.run_campaign(scenarios, pool, out, seen.append)
+    lines = out.getvalue().splitlines()
+    assert len(lines) == 5 == len(seen)
+    assert [r["run"] for r in recs] == list(range(5))
+    assert sorted(json.loads(x)["run"] for x in lines) == list(range(5))
