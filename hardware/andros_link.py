@@ -170,6 +170,11 @@ class AndrosLink:
         if not self._initialised:
             self._initialised = self.port.write(self.encoder.init_bytes())
 
+    def restart(self) -> None:
+        """After the port was reopened: the controller needs the initialisation string again."""
+        self._initialised = False
+        self.start()
+
     def write(self, command: ActuatorCommand, t: float) -> bool:
         """Hand over this tick's command; True if a frame went out now."""
         self.pending = command

@@ -19,6 +19,9 @@ from ipd.frames import NEVER, ActuatorCommand, SensorFrame
 from ipd.profile import ANDROS, PlatformProfile
 
 
+RECONNECT_S = 1.0  # how often a lost port is tried again
+
+
 @dataclass(frozen=True, slots=True)
 class SerialConfig:
     """Port paths (``None``: device absent) and the platform profile for the calibrations."""
@@ -54,9 +57,27 @@ class SerialHardware:
         self._board_t = -math.inf
         self._compass_t = -math.inf
         self._counts_seen: dict[str, int] = {}
+        self._reconnect_t = -math.inf
+
+    def _reconnect(self, t: float) -> None:
+        """A port lost to a vanished device is reopened at most once a second (on the caller's clock);
+        the compass gets its start commands and the Andros link its init string again. The controller
+        stays in Failure until Reset: reconnecting only makes the device available again."""
+        lost = [d for d in (self.board, self.compass, self.andros) if d is not None and d.port.closed_fault]
+        if not lost or t - self._reconnect_t < RECONNECT_S:
+            return
+        self._reconnect_t = t
+        for dev in lost:
+            if not dev.port.reopen():
+                continue
+            if dev is self.compass:
+                self.compass.start()
+            elif dev is self.andros:
+                self.andros.restart()
 
     def read(self, t: float) -> SensorFrame:
         p = self.profile
+        self._reconnect(t)
         faults: list[str] = []
         board_new = compass_new = False
         if self.board:

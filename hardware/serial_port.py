@@ -17,6 +17,7 @@ class NonBlockingPort:
 
     def __init__(self, path: str, baudrate: int, max_read: int = 4096) -> None:
         self.path = path
+        self.baudrate = baudrate
         self.max_read = max_read
         self.closed_fault = False
         self._port: serial.Serial | None = serial.Serial(path, baudrate=baudrate, timeout=0, write_timeout=0)
@@ -49,6 +50,20 @@ class NonBlockingPort:
         except (serial.SerialException, OSError, TypeError, ValueError):
             self._lost()
             return False
+
+    def reopen(self) -> bool:
+        """Open the path again after a loss (a USB adapter re-plugged at the same path); True if open.
+
+        A successful reopen clears the closed-port fault; the caller re-sends any start-up commands.
+        """
+        if self._port is not None:
+            return True
+        try:
+            self._port = serial.Serial(self.path, baudrate=self.baudrate, timeout=0, write_timeout=0)
+        except (serial.SerialException, OSError, ValueError):
+            return False
+        self.closed_fault = False
+        return True
 
     def _lost(self) -> None:
         self.closed_fault = True

@@ -476,8 +476,12 @@ class Controller:
             return f"not allowed in state {self.lifecycle.state}"
         params = StairParams(float(rise), float(run), int(steps), float(heading) % 360.0)
         kind = f"Behavior{m.behavior}"
-        root = _tree_builders()[kind](params, self.profile, self.halt_controller)
         echo = {"parameter_1": rise, "parameter_2": run, "parameter_3": steps, "parameter_5": heading}
+        if self.running is not None and self.running.kind == kind and self.running.params == echo:
+            # Idempotent: a duplicated or retried datagram must not restart the climb and zero its count.
+            self._event("duplicate", behaviour=kind, params=echo)
+            return None
+        root = _tree_builders()[kind](params, self.profile, self.halt_controller)
         self._start(kind, root, SUPPORTED_BEHAVIORS[m.behavior], echo)
         return None
 

@@ -18,6 +18,16 @@ from ipd.profile import ANDROS, PlatformProfile
 from ipd.stair_counter import StairCounter
 
 
+# Frame faults that name one bad sentence or frame, already counted and dropped by the driver
+# ("compass:checksum", "sensor_board:lost", ...): a sample is lost, not the device. They stay in the
+# frame (and so in the trace) but do not stop a climb; a device that sends nothing else goes stale.
+TRANSIENT_FAULTS = frozenset({"checksum", "format", "garbage", "crc", "lost"})
+# A DWT wiper beyond its calibrated stops by more than this reads a rail (a broken draw wire or
+# wiper, a shorted or open lead), not a flipper: 0.25 V is about 10 deg on the 150 deg span of
+# thesis 2.3.2, well clear of wiper noise and TLC545 quantisation at the stops.
+DWT_RAIL_MARGIN_V = 0.25
+
+
 @dataclass(frozen=True, slots=True)
 class Percepts:
     t: float
@@ -43,27 +53,29 @@ class Perception:
         tuning = profile.stair_counter
         self.counter = StairCounter(tuning)
         self.eow = EndOfWorld(tuning.eow_jump_in, tuning.median_window)
+        self.eow_rear = EndOfWorld(tuning.eow_jump_in, tuning.median_window)  # pairs the edge
         self.heading = HeadingMedian(profile.heading_median_window)
         self._heading: float | None = None
         self.mode: str | None = None
         self._base = 0
-        self._eow_tick: int | None = None
-        self._absorb_until = -1
+        self._rear_edge_due = False
 
     def reset(self, mode: Literal["ascend", "descend"] | None = None) -> None:
         """Zero the count; "descend" arms end of world so the landing edge counts as step 1."""
         self.mode = mode
         self._base = self.counter.count
-        self._eow_tick = None
-        if mode == "descend":
-            self.eow.arm()
-        else:
-            self.eow.disarm()
-            self.eow.detected = False
+        self._rear_edge_due = False
+        for eow in (self.eow, self.eow_rear):
+            if mode == "descend":
+                eow.arm()
+            else:
+                eow.disarm()
+                eow.detected = False
 
     def update(self, frame: SensorFrame) -> Percepts:
         p = self.profile
-        faults = list(frame.faults)
+        faults = [f for f in frame.faults if f.rpartition(":")[2] not in TRANSIENT_FAULTS]
+        faults += _dwt_rails(frame, p)
         stale = [
             name
             for name, age, limit in (
@@ -82,10 +94,10 @@ class Perception:
                 ir_r = gp2d12_distance_in(ra, p.gp2d12)
             event = self.counter.update(fa, ra)
             edge = self.eow.update(ir_f)
+            edge_rear = self.eow_rear.update(ir_r)
+            event = self._descent(event, edge, edge_rear)
         else:
-            event, edge = 0, False
-        tick = self.counter.tick
-        event = self._descent(event, edge, tick)
+            event = 0
         if frame.compass_fresh and frame.heading_deg is not None:
             h = self.heading.update(frame.heading_deg)
             if h is not None:
@@ -106,20 +118,41 @@ class Perception:
             stale=tuple(stale + faults),
         )
 
-    def _descent(self, event: int, edge: bool, tick: int) -> int:
-        """In descent the level landing counts nothing until the edge; the edge is step 1."""
+    def _descent(self, event: int, edge: bool, edge_rear: bool) -> int:
+        """In descent the level landing counts nothing until the edge; the edge is step 1.
+
+        Each sensor's jump at the landing edge is that sensor's crossing of it, fed to the counter's
+        pairing like any nosing: the front's counts +1, the rear's (a tick or so later) confirms it,
+        so the rear's view of the edge cannot count -1.
+        """
         if self.mode != "descend":
             return event
         if not self.eow.detected:
             self._base += event  # nothing on the landing is a stair
+            self.counter.pending = None
             return 0
         if edge:
-            self.counter.credit(+1)
-            self._absorb_until = tick + self.profile.stair_counter.eow_pair_ticks
-            return +1
-        if event == 1 and tick <= self._absorb_until:
-            # The counter's own view of the landing edge, a tick or two late: already counted.
-            self._absorb_until = -1
-            self._base += 1
-            return 0
+            self._base += event  # the detectors' own view of the edge is the edge
+            self.counter.pending = None
+            event = self.counter.edge("front")
+            self._rear_edge_due = True
+        if self._rear_edge_due and self.counter.pending != "front":
+            self._rear_edge_due = False  # the rear's own detector confirmed the edge
+        if edge_rear or (self._rear_edge_due and self.eow_rear.detected):
+            if self._rear_edge_due:
+                self._rear_edge_due = False
+                event += self.counter.edge("rear")
         return event
+
+
+def _dwt_rails(frame: SensorFrame, p: PlatformProfile) -> list[str]:
+    """``dwt_front:rail`` / ``dwt_rear:rail`` for a DWT voltage outside its calibrated span."""
+    out = []
+    for name, volts, cal in (
+        ("dwt_front", frame.dwt_front_v, p.dwt_front),
+        ("dwt_rear", frame.dwt_rear_v, p.dwt_rear),
+    ):
+        margin = DWT_RAIL_MARGIN_V
+        if volts is not None and not cal.v_low - margin <= volts <= cal.v_high + margin:
+            out.append(f"{name}:rail")
+    return out

@@ -25,7 +25,6 @@ from dataclasses import dataclass
 from ipd.filters import FirstDifference, MedianFilter
 from ipd.profile import StairCounterTuning
 
-REVERSAL_WAIT_TICKS = 3  # how long a nosing waits for the other sensor to reveal a reversal
 
 
 class SecondDifference:
@@ -56,25 +55,59 @@ class SecondDifference:
 class NosingDetector:
     """One sensor: True on the tick a nosing (a maximum of the filtered count) is confirmed.
 
-    States: ``None`` (start-up, direction not yet known), ``"rising"`` (count rising, distance
-    falling: approaching a nosing; tracks the maximum), ``"falling"`` (tracks the minimum; a rise
-    of ``prominence`` above it is the pocket, the interior corner).
+    A Schmitt trigger on the 3-median of the count: ``"rising"`` tracks the maximum ``hi`` and turns
+    down when the count falls ``prominence`` below it; ``"falling"`` tracks the minimum and turns up
+    ``prominence`` above it (the pocket, the interior corner). ``None`` is start-up: the first turn
+    only sets the direction and never counts (a trace may start just past a nosing).
+
+    A turn down is a nosing only if it also has the geometry of one (the chassis rides on the
+    nosings, so every nosing is at the same distance, the sensor height, and the pocket before it
+    is a pocket depth deeper): its rise from the lowest count since the last nosing is at least
+    ``depth_frac`` of the learned nosing-to-pocket swing ``swing``, and its peak is no more than
+    ``level_frac`` of that swing below the learned nosing ``level``. Both are learned from the
+    nosings accepted so far (the first is accepted on the hysteresis alone), so the test scales
+    with rise, run and sensor height, and turns of the reading caused by the chassis pitching at the
+    foot or the apex (a few counts, far from the nosing level) are not counted.
     """
 
-    __slots__ = ("_median", "_state", "hi", "hi_tick", "lo", "prominence", "tick", "y")
+    __slots__ = (
+        "_median",
+        "_state",
+        "base",
+        "depth_frac",
+        "hi",
+        "hi_tick",
+        "level",
+        "level_frac",
+        "lo",
+        "prominence",
+        "swing",
+        "tick",
+        "y",
+    )
 
-    def __init__(self, prominence: float, median_window: int = 3) -> None:
+    def __init__(
+        self, prominence: float, median_window: int = 3, depth_frac: float = 0.3, level_frac: float = 0.5
+    ) -> None:
         self.prominence = prominence
+        self.depth_frac = depth_frac
+        self.level_frac = level_frac
         self._median = MedianFilter(median_window)
         self.reset()
 
     def reset(self) -> None:
         self._median.reset()
         self._state: str | None = None
-        self.hi = self.lo = 0.0
+        self.hi = self.lo = self.base = 0.0
         self.hi_tick = 0
         self.tick = 0
         self.y = 0.0
+        self.swing: float | None = None
+        self.level: float | None = None
+
+    @property
+    def state(self) -> str | None:
+        return self._state
 
     def update(self, count: float) -> bool:
         self.tick += 1
@@ -93,31 +126,49 @@ class NosingDetector:
             return False
         if y < self.lo:
             self.lo = y
+            self.base = min(self.base, y)
         elif y >= self.lo + p:
             self._state, self.hi, self.hi_tick = "rising", y, self.tick
         return False
 
     def _start_up(self, y: float, p: float) -> bool:
-        """Before the first turn the direction is unknown, so the first turn decides it and never
-        counts (a trace may start just past a nosing; the landing edge is end of world's)."""
         if self.hi_tick == 0:  # the first filtered sample
-            self.hi = self.lo = y
+            self.hi = self.lo = self.base = y
             self.hi_tick = self.tick
         if y > self.hi:
             self.hi, self.hi_tick = y, self.tick
         self.lo = min(self.lo, y)
+        self.base = self.lo
         if y >= self.lo + p:
             self._state, self.hi, self.hi_tick = "rising", y, self.tick
         elif y <= self.hi - p:
-            self._state, self.lo = "falling", y
+            self._state, self.lo, self.base = "falling", y, y
         return False
+
+    def force_passed(self) -> None:
+        """This sensor has just crossed a nosing found by other means (the landing edge).
+
+        On the landing the sensor read its own height above the contact line, which is what it
+        reads over every nosing of the flight: that is the nosing level, and the jump the swing,
+        until the flight's own nosings refine them."""
+        level = max(self.hi, self.y)
+        if self.level is None:
+            self.level, self.swing = level, max(level - self.y, self.prominence)
+        self._state, self.lo, self.base = "falling", self.y, self.y
 
     def turning_down_near(self, tick: int) -> bool:
         """Rising with its maximum within a tick of ``tick`` and already below it: about to turn."""
         return self._state == "rising" and abs(self.hi_tick - tick) <= 1 and self.y < self.hi
 
     def _turn_down(self, y: float) -> bool:
+        hi, depth = self.hi, self.hi - self.base
         self._state, self.lo = "falling", y
+        if self.swing is not None and self.level is not None:
+            if depth < self.depth_frac * self.swing or hi < self.level - self.level_frac * self.swing:
+                return False  # a turn of the reading, not a nosing: keep the base
+        self.base = y
+        self.swing = depth if self.swing is None else self.swing + 0.3 * (depth - self.swing)
+        self.level = hi if self.level is None else self.level + 0.3 * (hi - self.level)
         return True
 
 
@@ -131,23 +182,33 @@ class StepEvent:
 class StairCounter:
     """Two :class:`NosingDetector` s and the pairing that turns their nosings into signed steps.
 
-    ``pending`` is the sensor that has crossed a nosing the other has not. A nosing on one sensor
-    with nothing pending counts at once (front +1, rear -1: thesis 2.3.1, so the delay is the
-    detector's, not the 1 in spacing's); the other sensor's nosing then confirms it; the same
-    sensor turning again means it went back over that nosing, and the step is taken off.
+    ``pending`` is the sensor that has crossed a nosing the other has not (the nosing is between
+    the sensors). A nosing on one sensor with nothing pending counts at once (front +1, rear -1:
+    thesis 2.3.1, so the delay is the detector's, not the 1 in spacing's); the other sensor's nosing
+    then confirms it; the same sensor turning again means it went back over that nosing, and the
+    step is taken off.
+
+    Reversal test (a turning point alone cannot tell a crossing from the robot turning back just
+    short of a nosing): a crossing changes the trend of one sensor only, a reversal both at once.
+    With nothing between the sensors both beams are on the same face, so when one crosses a nosing
+    the other is still approaching it (its count goes on rising); with a nosing between them they
+    are on opposite faces, so the other moves away from it (its count goes on falling). A nosing
+    whose other sensor moved the wrong way by more than ``trend_counts`` from the peak to the
+    confirmation is the robot reversing, and is not counted.
     """
 
     def __init__(self, tuning: StairCounterTuning | None = None) -> None:
         self.tuning = tuning or StairCounterTuning()
         t = self.tuning
-        self.front = NosingDetector(t.prominence_counts, t.median_window)
-        self.rear = NosingDetector(t.prominence_counts, t.median_window)
+        self.front = NosingDetector(t.prominence_counts, t.median_window, t.depth_frac, t.level_frac)
+        self.rear = NosingDetector(t.prominence_counts, t.median_window, t.depth_frac, t.level_frac)
         self.d2_front = SecondDifference(t.median_window)
         self.d2_rear = SecondDifference(t.median_window)
         self.count = 0
         self.pending: str | None = None
-        self._deferred: tuple[str, int, int] | None = None
         self.tick = 0
+        self.rejected = 0  # nosings taken for reversals (diagnostics)
+        self._other_at_peak = {"front": 0.0, "rear": 0.0}  # the other sensor's count at my peak
 
     def reset(self) -> None:
         """Zero the count and forget the signal history."""
@@ -155,14 +216,19 @@ class StairCounter:
             part.reset()
         self.count = 0
         self.pending = None
-        self._deferred = None
         self.tick = 0
+        self.rejected = 0
 
     def credit(self, delta: int) -> None:
-        """Count a step found by other means (the landing edge, by end of world) as if both
-        sensors had crossed it: the detectors' own first turn there does not count."""
+        """Count a step found by other means as if both sensors had crossed it."""
         self.count += delta
         self.pending = None
+
+    def edge(self, sensor: str) -> int:
+        """``sensor`` has crossed the landing edge (end of world, thesis 2.3.1): a nosing for the
+        pairing like any other, so the front's edge counts +1 and the rear's confirms it."""
+        (self.front if sensor == "front" else self.rear).force_passed()
+        return self._nosing(sensor)
 
     def update(self, front_count: float | None, rear_count: float | None) -> int:
         """Feed one 20 Hz sample of each sensor (``None``: no new sample); returns +1/-1/0."""
@@ -174,33 +240,26 @@ class StairCounter:
         if rear_count is not None:
             self.d2_rear.update(rear_count)
             r = self.rear.update(rear_count)
-        if f and r:
-            if abs(self.front.hi_tick - self.rear.hi_tick) <= 1:
-                return 0  # both turned at once: the robot reversed on a slope, no nosing
-            order = ("front", "rear") if self.front.hi_tick < self.rear.hi_tick else ("rear", "front")
-            return self._nosing(order[0]) + self._nosing(order[1])
-        if self._deferred is not None:
-            sensor, hx, since = self._deferred
-            other = self.rear if sensor == "front" else self.front
-            if (r if sensor == "front" else f) and abs(other.hi_tick - hx) <= 1:
-                self._deferred = None
-                return 0  # the other sensor turned at the same instant: a reversal
-            if self.tick - since >= REVERSAL_WAIT_TICKS or not other.turning_down_near(hx):
-                self._deferred = None
-                delta = self._nosing(sensor)
-                return delta + self._single(f and sensor != "front", r and sensor != "rear")
-            return 0
-        return self._single(f, r)
+        fr, rr = self.front, self.rear
+        if fr.hi_tick == fr.tick:
+            self._other_at_peak["front"] = rr.y
+        if rr.hi_tick == rr.tick:
+            self._other_at_peak["rear"] = fr.y
+        order = ("front", "rear") if fr.hi_tick <= rr.hi_tick else ("rear", "front")
+        delta = 0
+        for sensor in order:
+            if f if sensor == "front" else r:
+                delta += self._candidate(sensor)
+        return delta
 
-    def _single(self, f: bool, r: bool) -> int:
-        for sensor, fired, other in (("front", f, self.rear), ("rear", r, self.front)):
-            if fired:
-                hx = (self.front if sensor == "front" else self.rear).hi_tick
-                if other.turning_down_near(hx):
-                    self._deferred = (sensor, hx, self.tick)  # maybe a reversal: wait and see
-                    return 0
-                return self._nosing(sensor)
-        return 0
+    def _candidate(self, sensor: str) -> int:
+        other = self.rear if sensor == "front" else self.front
+        moved = other.y - self._other_at_peak[sensor]
+        expect_rising = self.pending is None
+        if (moved < -self.tuning.trend_counts) if expect_rising else (moved > self.tuning.trend_counts):
+            self.rejected += 1
+            return 0
+        return self._nosing(sensor)
 
     def _nosing(self, sensor: str) -> int:
         sign = 1 if sensor == "front" else -1
