@@ -37,3 +37,17 @@ def test_descent_landing_edge_is_step_one():
             first = pc
     assert first is not None and first.step_count == 1 and first.step_event == 1
     assert abs(first.t - tr.end_of_world_t) < 0.3
+
+
+def test_rear_view_of_the_landing_edge_confirms_step_one():
+    """The rear's jump at the edge pairs with the front's: the count never drops back to 0."""
+    for seed in range(4):
+        tr = generate(TraceSpec(mode="descend", steps=4, seed=seed))
+        p = Perception()
+        p.reset("descend")
+        counts = []
+        for t, f, r in zip(tr.t, tr.front_adc, tr.rear_adc, strict=True):
+            pc = p.update(SensorFrame(float(t), ir_front_adc=int(f), ir_rear_adc=int(r), ir_age_s=0.0))
+            if pc.end_of_world:
+                counts.append(pc.step_count)
+        assert min(counts) >= 1 and counts[-1] == tr.count == 4

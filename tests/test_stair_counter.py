@@ -75,13 +75,13 @@ def test_slip_back_takes_steps_off():
     assert [e.delta for e in events] == [e.delta for e in tr.events]
 
 
-def test_most_of_the_flight_envelope_is_counted_exactly():
-    specs = [s for s in envelope(12, seed=7, mode="flight") if not s.reverse_between]
+def test_the_flight_envelope_is_counted_exactly():
+    specs = envelope(20, seed=7, mode="flight")
     ok = 0
     for spec in specs:
         tr = generate(spec)
         ok += sum(e.delta for e in count_trace(list(tr.front_adc), list(tr.rear_adc))) == tr.count
-    assert ok >= 0.9 * len(specs)
+    assert ok >= 0.95 * len(specs)
 
 
 def test_detection_delay_is_near_the_thesis_five_cycles():
@@ -90,3 +90,30 @@ def test_detection_delay_is_near_the_thesis_five_cycles():
     assert len(events) == len(tr.events)
     delays = [e.tick * 0.05 - t.t for e, t in zip(events, tr.events, strict=True)]
     assert all(0 < d <= 8 * 0.05 for d in delays)
+
+
+def test_a_turn_far_below_the_nosing_level_is_not_a_nosing():
+    """The level gate: after a flight, a small hump of the reading (the chassis rocking at the
+    apex) well below the level the nosings peaked at is not counted."""
+    lag = 3
+    sig = v_wave(3)
+    hump = [60.0] * 10 + [60 + i for i in range(12)] + [72 - i for i in range(12)] + [60.0] * 10
+    front, rear = sig[lag:] + hump, sig[:-lag] + hump
+    assert [e.delta for e in count_trace(front, rear)] == [1, 1, 1]
+
+
+def test_reversal_just_short_of_a_nosing_is_not_a_crossing():
+    """Both sensors on the riser, the robot turns back before the front reaches the nosing: both
+    readings turn at once, which the trend test reads as a reversal, not as two crossings."""
+    up = [60 + 4 * i for i in range(20)]  # approaching a nosing (count rising) ...
+    front = up + up[::-1]  # ... and backing away at the same instant
+    rear = [x - 15 for x in front]
+    assert count_trace(front, rear) == []
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_stop_with_a_nosing_between_then_back_off_counts_right(seed):
+    spec = TraceSpec(mode="flight", steps=12, stop_between=True, reverse_between=True, seed=seed)
+    tr = generate(spec)
+    events = count_trace(list(tr.front_adc), list(tr.rear_adc))
+    assert sum(e.delta for e in events) == tr.count

@@ -57,3 +57,30 @@ def test_csv_round_trip(tmp_path):
     tr.write_csv(path)
     lines = path.read_text().splitlines()
     assert lines[0].startswith("t,front_adc,rear_adc") and len(lines) == len(tr.t) + 1
+
+
+def _beam_crossing_index(tr, n: int) -> int:
+    """Sample index of the n-th true event."""
+    t = tr.events[n - 1].t
+    return int(np.searchsorted(tr.t, t))
+
+
+def test_descent_is_level_at_the_edge_and_on_the_flight_before_the_next_nosing():
+    for rise, run, h in ((6.0, 12.0, 3.0), (8.5, 9.0, 8.0), (7.0, 11.0, 5.0)):
+        tr = generate(TraceSpec(rise_in=rise, run_in=run, sensor_height_in=h, mode="descend", steps=4))
+        beta = math.degrees(math.atan2(rise, run))
+        i_edge, i_next = _beam_crossing_index(tr, 1), _beam_crossing_index(tr, 2)
+        assert abs(tr.pitch_deg[i_edge]) < 0.5  # the landing edge passes under a level chassis
+        assert tr.pitch_deg[i_next] == pytest.approx(beta, abs=0.5)  # tipped before nosing N-1
+        assert tr.front_in[i_edge + 3] - tr.front_in[i_edge - 3] > 0.8 * rise  # a jump, not a V
+        assert abs(tr.pitch_deg[-1]) < 0.5  # level on the floor
+
+
+def test_ascent_starts_level_and_pitches_up_on_the_flippers_before_nosing_one():
+    tr = generate(TraceSpec(mode="ascend", steps=4))
+    beta = math.degrees(math.atan2(7.0, 11.0))
+    i1 = _beam_crossing_index(tr, 1)
+    assert tr.pitch_deg[0] == 0.0
+    assert 0.0 < tr.pitch_deg[i1] < beta  # lifted by the raised flippers, not yet on the stair line
+    assert max(tr.pitch_deg) == pytest.approx(beta, abs=0.5)
+    assert abs(tr.pitch_deg[-1]) < 0.5  # level on the landing

@@ -1,12 +1,16 @@
 """Score the stair counter over generated traces of issue 3's envelope; prints one JSON object.
 
-    .venv/bin/python tools/measure_counter.py [--n 60] [--seed 1] [--mode flight|ascend|descend]
+    .venv/bin/python tools/measure_counter.py [--n 300] [--seed 1] [--mode flight|ascend|descend]
+        [--sim 8] [--bench]
 
 Per mode: the fraction of traces whose final count is exact, the fraction whose whole event
 sequence (signs, in order) is exact, and the detection delay in 20 Hz samples from the true
 crossing (the first sensor's beam over the nosing) to the counted event, for matched events.
 Descent runs go through ``ipd.perception.Perception`` in descend mode (end of world counts the
-landing edge); the others through the bare counter.
+landing edge); the others through the bare counter. ``--sim K`` also runs K scripted ascents and
+K descents per staircase of the simulated world (``ipd.hardware.sim``, flipper geometry) through
+``Perception`` and scores the final count against the nosings the front beam passed; ``--bench``
+times ``Perception.update`` (the counter's cost inside the 20 Hz tick) in microseconds.
 """
 
 from __future__ import annotations
@@ -64,12 +68,89 @@ def score(specs: list[TraceSpec], tuning: StairCounterTuning) -> dict:
     }
 
 
+def sim_score(k: int, seed: int) -> dict:
+    """Final count of scripted climbs in the simulated world against its ground truth."""
+    import numpy as np
+    from ipd.hardware.sim import SimulatedRobot
+    from ipd.hardware.sim.scripted import ScriptedClimber, run
+
+    from ipd.perception import Perception
+    from ipd.stair_geometry import StairParams
+
+    rng = np.random.default_rng(seed)
+    out: dict = {}
+    for direction in ("ascend", "descend"):
+        exact, misses = 0, []
+        for i in range(k):
+            params = StairParams(
+                float(rng.uniform(6.0, 8.5)), float(rng.uniform(9.0, 12.0)), int(rng.integers(3, 13)), 90.0
+            )
+            robot = SimulatedRobot(params, direction, seed=seed + i)
+            climber = ScriptedClimber(robot, catch_at=params.steps)
+            ticks = run(robot, climber, 200.0, until=lambda tr, c=climber: c.phase == "done")
+            perception = Perception(robot.profile)
+            perception.reset(direction)  # type: ignore[arg-type]
+            count = 0
+            for tk in ticks:
+                count = perception.update(tk.frame).step_count
+            truth = ticks[-1].truth.ir_nosings_passed
+            if count == truth:
+                exact += 1
+            else:
+                misses.append(
+                    {
+                        "rise": round(params.rise_in, 2),
+                        "run": round(params.run_in, 2),
+                        "steps": params.steps,
+                        "count": count,
+                        "truth": truth,
+                    }
+                )
+        out[direction] = {"runs": k, "count_exact": round(exact / k, 3), "misses": misses[:5]}
+    return out
+
+
+def bench(n: int = 20000) -> dict:
+    """Microseconds per ``Perception.update`` and per bare ``StairCounter.update`` over a trace."""
+    import time
+
+    from ipd.frames import SensorFrame
+    from ipd.perception import Perception
+    from ipd.stair_counter import StairCounter
+
+    tr = generate(TraceSpec(mode="flight", steps=12, speed_in_s=4.0, spike_prob=0.01, seed=1))
+    rows = list(zip(tr.t.tolist(), tr.front_adc.tolist(), tr.rear_adc.tolist(), strict=True))
+    frames = [SensorFrame(t, ir_front_adc=f, ir_rear_adc=r, ir_age_s=0.0) for t, f, r in rows]
+    reps = max(1, n // len(rows))
+    counter = StairCounter()
+    t0 = time.perf_counter()
+    for _ in range(reps):
+        counter.reset()
+        for _t, f, r in rows:
+            counter.update(f, r)
+    t_counter = (time.perf_counter() - t0) / (reps * len(rows))
+    p = Perception(ANDROS)
+    t0 = time.perf_counter()
+    for _ in range(reps):
+        p.reset("ascend")
+        for fr in frames:
+            p.update(fr)
+    t_perc = (time.perf_counter() - t0) / (reps * len(rows))
+    return {
+        "samples": reps * len(rows),
+        "counter_us_per_update": round(t_counter * 1e6, 2),
+        "perception_us_per_update": round(t_perc * 1e6, 2),
+    }
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=60, help="traces per mode")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--mode", choices=["flight", "ascend", "descend"], action="append")
     ap.add_argument("--prominence", type=float, default=None, help="override prominence_counts")
+    ap.add_argument("--sim", type=int, default=0, help="also K scripted climbs each way in the simulator")
+    ap.add_argument("--bench", action="store_true", help="time the counter (us per update)")
     args = ap.parse_args()
     tuning = ANDROS.stair_counter
     if args.prominence is not None:
@@ -80,6 +161,10 @@ def main() -> None:
     result = {"prominence_counts": tuning.prominence_counts}
     for i, mode in enumerate(modes):
         result[mode] = score(envelope(args.n, args.seed + i, mode), tuning)
+    if args.sim:
+        result["simulator"] = sim_score(args.sim, args.seed)
+    if args.bench:
+        result["bench"] = bench()
     print(json.dumps(result))
 
 

@@ -6,10 +6,18 @@ linear X = ``cmd/drive_pct`` (only the protocol's Drive writes it), rotational Z
 ``cmd/turn_pct`` (align platform) + ``cmd/skew_turn_pct`` (skew guard), flippers =
 ``cmd/front_track_pct`` / ``cmd/rear_track_pct``; the sum is clamped to -100..100. Once the tree has
 finished (SUCCESS or FAILURE) the runner outputs STOP and ticks it no more.
+
+The 20 Hz tick is sacred (ARCHITECTURE.md): what never changes while a tree lives (node order, names,
+types, parents, stage numbers, which nodes report values) is worked out once here, and the runner's
+own blackboard keys are read and written straight from py_trees' storage when no activity stream is
+on (``blackboard_path``). ``TreeRecorder`` is the trace's view of the tree (docs/trace_format.md,
+version 2): its structure once, then per tick one status character a node and only the feedback and
+values that changed.
 """
 
 from __future__ import annotations
 
+import math
 import typing
 
 import py_trees
@@ -24,8 +32,10 @@ from ipd.trees.base import (
     PERCEPTS,
     STAIR_PROTOCOL,
     IPDBehaviour,
+    blackboard_path,
 )
 from py_trees.behaviour import Behaviour
+from py_trees.blackboard import Blackboard
 from py_trees.common import Status
 
 from ipd.frames import STOP, ActuatorCommand
@@ -35,6 +45,13 @@ if typing.TYPE_CHECKING:
     from ipd.perception import Percepts
 
 _OPENING_STAGE = 0
+STATUS_CHAR = {Status.SUCCESS: "S", Status.FAILURE: "F", Status.RUNNING: "R", Status.INVALID: "-"}
+"""One character a node in a trace's status string (docs/trace_format.md)."""
+_CHAR_OF = {status._value_: char for status, char in STATUS_CHAR.items()}  # str keys hash in C
+TRACE_DIGITS = 4
+"""Node values in a trace are rounded to this many decimals: 1e-4 deg or in, far below the 8-bit
+ADCs' resolution (GP2D12 and DWT through the TLC545, thesis 2.3.1-2.3.2), so nothing real is lost."""
+_SCALE = 10.0**TRACE_DIGITS
 
 
 def walk(root: Behaviour) -> typing.Iterator[tuple[Behaviour, Behaviour | None]]:
@@ -59,9 +76,21 @@ class BehaviorRunner:
             raise ValueError(f"node names must be unique: {dupes}")
         self.nodes = list(walk(root))
         self._ids = {id(n): i for i, (n, _) in enumerate(self.nodes)}
+        # The static part of every snapshot row, once per tree (snapshot() is called every tick).
+        self._rows: list[tuple[Behaviour, dict[str, typing.Any], int | None, typing.Any]] = []
+        for i, (node, parent) in enumerate(self.nodes):
+            head = {
+                "id": i,
+                "name": node.name,
+                "type": type(node).__name__,
+                "parent": None if parent is None else self._ids[id(parent)],
+            }
+            self._rows.append((node, head, getattr(node, "stage_number", None), _extras_of(node)))
+        self._stage_nodes = [n for n, _ in self.nodes if getattr(n, "stage_number", None) is not None]
         self.bb = py_trees.blackboard.Client(name=f"{self.namespace}/runner", namespace=self.namespace)
         for key in (*COMMAND_KEYS, PERCEPTS, STAIR_PROTOCOL):
             self.bb.register_key(key=key, access=py_trees.common.Access.WRITE)
+        self._path = {key: blackboard_path(self.bb, key) for key in (*COMMAND_KEYS, PERCEPTS, STAIR_PROTOCOL)}
         self._clear_commands()
         self.bb.set(STAIR_PROTOCOL, None)
         py_trees.trees.setup(root, namespace=self.namespace)
@@ -69,6 +98,7 @@ class BehaviorRunner:
         self.stage: int = _OPENING_STAGE
         self.stage_name: str = ""
         self.ticks = 0
+        self.visited: list[Behaviour] = []  # the nodes the last tick ticked
         self.last_command: ActuatorCommand = STOP
 
     # -- the tick ----------------------------------------------------------------------------------
@@ -77,8 +107,9 @@ class BehaviorRunner:
         if self.finished:
             self.last_command = STOP
             return STOP
-        self.bb.set(PERCEPTS, percepts)
-        self.root.tick_once()
+        self._set(PERCEPTS, percepts)
+        # root.tick_once(), keeping what it yields: the nodes ticked (as py_trees' visitors see them).
+        self.visited = list(self.root.tick())
         self.ticks += 1
         self.status = self.root.status
         self._track_stage()
@@ -91,7 +122,7 @@ class BehaviorRunner:
 
     def merged(self) -> ActuatorCommand:
         """The merge rule of the module docstring, on the current blackboard."""
-        g = self.bb.get
+        g = self._get
         if g(CMD_STOP):
             return STOP
         return ActuatorCommand(
@@ -118,26 +149,18 @@ class BehaviorRunner:
 
     @property
     def protocol(self) -> int | None:
-        return self.bb.get(STAIR_PROTOCOL)
+        return self._get(STAIR_PROTOCOL)
 
     # -- introspection -----------------------------------------------------------------------------
     def snapshot(self) -> list[dict[str, typing.Any]]:
         """Per node in tree order: id, name, type, parent id, status, feedback, plus node values."""
         rows = []
-        for i, (node, parent) in enumerate(self.nodes):
-            row: dict[str, typing.Any] = {
-                "id": i,
-                "name": node.name,
-                "type": type(node).__name__,
-                "parent": None if parent is None else self._ids[id(parent)],
-                "status": node.status.name,
-                "feedback": node.feedback_message,
-            }
-            stage = getattr(node, "stage_number", None)
+        for node, head, stage, extras in self._rows:
+            row = {**head, "status": node.status.name, "feedback": node.feedback_message}
             if stage is not None:
                 row["stage"] = stage
-            if isinstance(node, IPDBehaviour):
-                row.update(node.extras())
+            if extras is not None:
+                row.update(extras())
             rows.append(row)
         return rows
 
@@ -148,16 +171,23 @@ class BehaviorRunner:
         raise KeyError(name)
 
     # -- internals ---------------------------------------------------------------------------------
+    def _get(self, key: str) -> typing.Any:
+        if Blackboard.activity_stream is None:
+            return Blackboard.storage[self._path[key]]
+        return self.bb.get(key)  # through py_trees, so the activity stream sees it
+
+    def _set(self, key: str, value: typing.Any) -> None:
+        if Blackboard.activity_stream is None:
+            Blackboard.storage[self._path[key]] = value
+        else:
+            self.bb.set(key, value)
+
     def _clear_commands(self) -> None:
         for key in COMMAND_KEYS:
-            self.bb.set(key, False if key == CMD_STOP else 0.0)
+            self._set(key, False if key == CMD_STOP else 0.0)
 
     def _track_stage(self) -> None:
-        running = [
-            n
-            for n, _ in self.nodes
-            if n.status == Status.RUNNING and getattr(n, "stage_number", None) is not None
-        ]
+        running = [n for n in self._stage_nodes if n.status == Status.RUNNING]
         if running:
             self.stage = running[-1].stage_number
             self.stage_name = running[-1].stage_name
@@ -166,3 +196,95 @@ class BehaviorRunner:
             tip = self.root.tip()
             if tip is not None and tip.status == Status.RUNNING:
                 self.stage_name = tip.name
+
+
+def _extras_of(node: Behaviour) -> typing.Callable[[], dict[str, typing.Any]] | None:
+    """``node.extras`` if the node reports values of its own (the base class reports none)."""
+    if isinstance(node, IPDBehaviour) and type(node).extras is not IPDBehaviour.extras:
+        return node.extras
+    return None
+
+
+def _rounded(value: typing.Any) -> typing.Any:
+    """A node value as a trace holds it: floats to ``TRACE_DIGITS`` (non-finite as None), tuples as lists."""
+    if type(value) is float:
+        return round(value * _SCALE) / _SCALE if math.isfinite(value) else None
+    if isinstance(value, tuple):
+        return [_rounded(v) for v in value]
+    return value
+
+
+_ABSENT = object()
+
+
+class TreeRecorder:
+    """What a trace records of one runner's tree (docs/trace_format.md, version 2).
+
+    ``structure`` (once per tree): ``[id, name, type, parent id, stage number]`` per node in tree order.
+    Per tick, ``observe()`` gives the statuses, one ``STATUS_CHAR`` a node, and ``[id, {key: value}]``
+    for each node whose feedback (key ``feedback``) or values changed since the previous call, only
+    the keys that changed (the first call reports every node's values, and its feedback unless empty).
+
+    A logger as an observer, as BehaviorTree.CPP's are, so recording costs the tick little: a node's
+    feedback and values change only in its own ``initialise``/``update`` (it was ticked: the runner
+    keeps the nodes py_trees yielded) or ``terminate`` (its status changed); only those nodes are
+    looked at. If the runner ticked more than once since the last call, every node is.
+    """
+
+    def __init__(self, runner: BehaviorRunner) -> None:
+        self.runner = runner
+        self.structure: list[list[typing.Any]] = [
+            [h["id"], h["name"], h["type"], h["parent"], stage] for _, h, stage, _ in runner._rows
+        ]
+        self.announced = False  # the structure has been given to a trace
+        self._nodes = [node for node, _, _, _ in runner._rows]
+        self._index = runner._ids
+        # Per node: [node, extras, last raw feedback, last raw values, last recorded values].
+        self._watch: list[list[typing.Any]] = [
+            [node, extras, _ABSENT, _ABSENT, {"feedback": ""}] for node, _, _, extras in runner._rows
+        ]
+        self._seen_ticks: int | None = None  # runner.ticks at the last observe()
+        self._statuses = ""
+
+    def statuses(self) -> str:
+        char = _CHAR_OF
+        return "".join([char[n.status._value_] for n in self._nodes])
+
+    def observe(self) -> tuple[str, list[list[typing.Any]]]:
+        """(statuses, changes) as of now; see the class docstring."""
+        statuses = self.statuses()
+        runner, seen = self.runner, self._seen_ticks
+        if seen is None or runner.ticks > seen + 1:
+            candidates: typing.Iterable[int] = range(len(self._watch))
+        else:
+            touched = {self._index[id(n)] for n in runner.visited} if runner.ticks == seen + 1 else set()
+            if statuses != self._statuses:
+                touched.update(
+                    i for i, (a, b) in enumerate(zip(statuses, self._statuses, strict=True)) if a != b
+                )
+            candidates = sorted(touched)
+        self._seen_ticks, self._statuses = runner.ticks, statuses
+        return statuses, self._changes(candidates)
+
+    def _changes(self, candidates: typing.Iterable[int]) -> list[list[typing.Any]]:
+        out: list[list[typing.Any]] = []
+        watch = self._watch
+        for i in candidates:
+            w = watch[i]
+            node, extras, feedback, values, recorded = w
+            fb = node.feedback_message
+            now = extras() if extras is not None else None
+            if fb == feedback and now == values:
+                continue
+            w[2], w[3] = fb, now
+            changed: dict[str, typing.Any] = {}
+            if recorded.get("feedback", _ABSENT) != fb:
+                changed["feedback"] = recorded["feedback"] = fb
+            if now:
+                for key, value in now.items():
+                    value = _rounded(value)
+                    if recorded.get(key, _ABSENT) != value:
+                        changed[key] = recorded[key] = value
+            if changed:
+                out.append([i, changed])
+        return out

@@ -36,7 +36,7 @@ from __future__ import annotations
 import math
 from collections import Counter
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field, fields, is_dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import jaus_codec as jc
@@ -110,21 +110,52 @@ class _RunningBehaviour:
     kind: str  # "AuxActuators" | "Behavior1" | "Behavior2"
     runner: Any
     params: dict[str, Any] = field(default_factory=dict)
+    recorder: Any = None  # ipd.trees.runner.TreeRecorder: the trace's view of the tree
 
 
-def _json_value(value: Any) -> Any:
-    """Plain JSON values for the trace: non-finite floats become None, tuples lists."""
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, (list, tuple)):
-        return [_json_value(v) for v in value]
-    if isinstance(value, dict):
-        return {str(k): _json_value(v) for k, v in value.items()}
-    if is_dataclass(value) and not isinstance(value, type):
-        return {f.name: _json_value(getattr(value, f.name)) for f in fields(value)}
-    if hasattr(value, "name") and hasattr(value, "value"):  # enums (py_trees Status)
-        return str(value.name)
-    return value
+TRACE_DIGITS = 4
+"""Derived floats in the trace (percepts) are rounded to this many decimals: 1e-4 in or deg, far
+below the resolution of the 8-bit ADCs behind them (thesis 2.3.1-2.3.2). The raw frame stays exact."""
+_SCALE = 10.0**TRACE_DIGITS
+
+
+def _derived(x: float | None) -> float | None:
+    """A derived float as the trace holds it: rounded; None for missing or non-finite."""
+    if x is None or x - x != 0:  # None, inf or nan
+        return None
+    return round(x * _SCALE) / _SCALE  # twice as fast as round(x, 4), same shortest repr
+
+
+def _percepts_json(p: Any) -> dict[str, Any] | None:
+    """``ipd.perception.Percepts`` field by field (docs/trace_format.md): the tick runs this, so no
+    reflection; ``t`` exact, derived floats rounded."""
+    if p is None:
+        return None
+    d = _derived
+    return {
+        "t": p.t,
+        "heading_deg": d(p.heading_deg),
+        "pitch_deg": d(p.pitch_deg),
+        "track_front_deg": d(p.track_front_deg),
+        "track_rear_deg": d(p.track_rear_deg),
+        "ir_front_in": d(p.ir_front_in),
+        "ir_rear_in": d(p.ir_rear_in),
+        "d2_front": d(p.d2_front),
+        "d2_rear": d(p.d2_rear),
+        "step_count": p.step_count,
+        "step_event": p.step_event,
+        "end_of_world": p.end_of_world,
+        "stale": list(p.stale),
+    }
+
+
+def _command_json(c: ActuatorCommand) -> dict[str, float]:
+    return {
+        "linear_x_pct": c.linear_x_pct,
+        "rotational_z_pct": c.rotational_z_pct,
+        "front_track_pct": c.front_track_pct,
+        "rear_track_pct": c.rear_track_pct,
+    }
 
 
 def _tree_builders() -> dict[str, Callable[..., Any]]:
@@ -152,6 +183,7 @@ class Controller:
         self.namespace = namespace
         self.lifecycle = Lifecycle(on_halt=self._halt_running, on_change=self._state_changed)
         self.control = {c: ComponentControl[Address](authority) for c in self.node.components}
+        self._control_keys = [(str(c), ctl) for c, ctl in self.control.items()]  # for the record
         self.connections = ServiceConnections(profile.tick_hz, REPORTS)
         self.perception = Perception(profile)
         self.percepts: Any = None
@@ -168,6 +200,7 @@ class Controller:
         self._last_stage: Any = None
         self._command_out = STOP
         self._controller_peers: dict[int, tuple[str, str]] = {}  # component -> (peer, framing)
+        self._ended: tuple[Any, str, list[Any]] | None = None  # a tree halted this tick, as recorded
 
     # ------------------------------------------------------------------------------------ the tick
     @property
@@ -181,6 +214,7 @@ class Controller:
     def step(self, t: float, frame: SensorFrame, inbox: Sequence[Inbound]) -> TickResult:
         self._t = t
         self._events, self._outbox = [], []
+        self._ended = None
         queries: list[_Request] = []
         for item in inbox:
             request = self._receive(item)
@@ -205,7 +239,7 @@ class Controller:
         if lc.running is not None and self.running is not None:
             command = self.running.runner.tick(percepts)
             self._watch_progress()
-            status = _json_value(self.running.runner.status)
+            status = self.running.runner.status.name
             if status in ("SUCCESS", "FAILURE"):
                 self.last_result = {
                     "behaviour": self.running.kind,
@@ -224,7 +258,9 @@ class Controller:
         return STOP
 
     def _safety(self, frame: SensorFrame, percepts: Any) -> None:
-        problems = sorted({*(getattr(percepts, "stale", ()) or ()), *frame.faults})
+        # percepts.stale: timeouts plus the frame's device faults, less one-off decode errors
+        # (ipd.perception.TRANSIENT_FAULTS) that lose a sample, not the device.
+        problems = sorted(set(getattr(percepts, "stale", ()) or ()))
         lc = self.lifecycle
         if problems:
             self.counters["sensor_faults"] += 1
@@ -487,7 +523,7 @@ class Controller:
 
     def _start(self, kind: str, root: Any, mode: str | None, params: dict[str, Any]) -> None:
         """Replace whatever runs (the lifecycle halts it on exit) and start ``root``."""
-        from ipd.trees.runner import BehaviorRunner
+        from ipd.trees.runner import BehaviorRunner, TreeRecorder
 
         trigger = {
             "AuxActuators": "execute_aux",
@@ -501,7 +537,8 @@ class Controller:
             # counter state from a long idle spell must not leak into the count.
             self.perception = Perception(self.profile)
             self.perception.reset(mode)
-        self.running = _RunningBehaviour(kind, BehaviorRunner(root, self.profile, self.namespace), params)
+        runner = BehaviorRunner(root, self.profile, self.namespace)
+        self.running = _RunningBehaviour(kind, runner, params, TreeRecorder(runner))
         self._last_steps, self._last_stage = None, None
         self._event("start", behaviour=kind, params=params)
 
@@ -509,6 +546,9 @@ class Controller:
         """Lifecycle hook: every exit from Executing halts the running tree cleanly."""
         if self.running is None:
             return
+        recorder = self.running.recorder
+        if recorder is not None:  # the trace shows the tree as it ended (which node failed, ...)
+            self._ended = (recorder, *recorder.observe())
         self.running.runner.halt()
         self._event("halted", behaviour=self.running.kind, leaving=leaving)
         self.running = None
@@ -697,24 +737,53 @@ class Controller:
         self._events.append({"event": kind, **detail})
 
     def _record(self, percepts: Any) -> dict[str, Any]:
+        """The tick's record (docs/trace_format.md, version 2), built field by field from known types:
+        it runs every tick, so no reflection and no per-node dicts but the changed ones."""
         running = self.running
-        runner = running.runner if running else None
-        return {
-            "state": self.lifecycle.state,
-            "status_code": self.lifecycle.status_code,
-            "behaviour": running.kind if running else None,
-            "params": _json_value(running.params) if running else None,
-            "protocol": _json_value(getattr(runner, "protocol", None)) if runner else None,
-            "stage": _json_value(getattr(runner, "stage", None)) if runner else None,
-            "stage_name": getattr(runner, "stage_name", None) if runner else None,
-            "tree_status": _json_value(runner.status) if runner else None,
-            "tree": _json_value(runner.snapshot()) if runner else [],
-            "percepts": _json_value(percepts),
-            "teleop": _json_value(self.teleop),
-            "controllers": {
-                str(c): str(ctl.controller) if ctl.controller else None for c, ctl in self.control.items()
-            },
-            "last_result": self.last_result,
-            "counters": dict(sorted(self.counters.items())),
-            "events": self._events,
+        lc = self.lifecycle
+        record: dict[str, Any]
+        if running is not None:
+            runner = running.runner
+            recorder = running.recorder
+            statuses, changes = recorder.observe()
+            record = {
+                "state": lc.state,
+                "status_code": lc.status_code,
+                "behaviour": running.kind,
+                "params": running.params,
+                "protocol": runner.protocol,
+                "stage": runner.stage,
+                "stage_name": runner.stage_name,
+                "tree_status": runner.status.name,
+                "tree": statuses,
+                "tree_changes": changes,
+            }
+        else:
+            record = {
+                "state": lc.state,
+                "status_code": lc.status_code,
+                "behaviour": None,
+                "params": None,
+                "protocol": None,
+                "stage": None,
+                "stage_name": None,
+                "tree_status": None,
+            }
+            if self._ended is not None:  # halted or complete this tick: the tree as it ended
+                recorder, statuses, changes = self._ended
+                record["tree"], record["tree_changes"] = statuses, changes
+            else:
+                recorder = None
+                record["tree"], record["tree_changes"] = None, []
+        if recorder is not None and not recorder.announced:
+            recorder.announced = True
+            record["tree_nodes"] = recorder.structure  # a new tree: its own trace line (ipd.trace)
+        record["percepts"] = _percepts_json(percepts)
+        record["teleop"] = _command_json(self.teleop)
+        record["controllers"] = {
+            key: str(ctl.controller) if ctl.controller else None for key, ctl in self._control_keys
         }
+        record["last_result"] = self.last_result
+        record["counters"] = dict(sorted(self.counters.items()))
+        record["events"] = self._events
+        return record

@@ -1,7 +1,8 @@
 """A behaviour tree with each node's status as Graphviz dot (``ipd dot``).
 
 py_trees draws structure, not status; here each node of a tree snapshot (``BehaviorRunner.snapshot()``,
-also one per tick in a trace) is a box filled by its status (success, failure, running, not visited),
+or a trace's tick folded back into the same rows by ``ipd.replay.Trace.tree_rows``) is a box filled by
+its status (success, failure, running, not visited),
 labelled with its name, type, feedback message and its own values: the guards' skew error and the
 stair counter's steps, a flipper's target and angle, a drive's distance (``extras()`` of each node).
 Plain dot needs nothing installed; svg and png go through Graphviz's ``dot`` program.

@@ -132,9 +132,7 @@ class JausLink:
                             k: fields_.get(k)
                             for k in ("parameter_1", "parameter_2", "parameter_3", "parameter_5")
                         }
-                pose = ocu.query(jc.QueryGlobalPose(presence_vector=0xFFFF), GPOS, jc.ReportGlobalPose)[
-                    "fields"
-                ]
+                pose = ocu.query(jc.QueryGlobalPose(), GPOS, jc.ReportGlobalPose)["fields"]
                 yaw = pose.get("yaw_rad")
                 out.heading_deg = math.degrees(yaw) % 360.0 if yaw is not None else None
                 aux = ocu.query(jc.QueryAuxiliaryActuators(), IPD, jc.ReportAuxiliaryActuators)["fields"]
@@ -148,6 +146,8 @@ class JausLink:
             out.error = str(exc)
         except OSError as exc:
             out.error = f"network: {exc.strerror or exc}"
+        except Exception as exc:  # an odd reply must not take the console down: shown, not raised
+            out.error = f"{type(exc).__name__}: {exc}"
         if self.status_url:
             self._page(out)
         return out
@@ -216,6 +216,8 @@ class JausLink:
             return {"message": command, "error": str(exc)}
         except OSError as exc:
             return {"message": command, "error": f"network: {exc.strerror or exc}"}
+        except (ValueError, KeyError, TypeError, self.jc.EncodeError) as exc:  # e.g. an angle out of range
+            return {"message": command, "error": f"{type(exc).__name__}: {exc}"}
         raise ValueError(f"unknown command {command!r}")
 
 
@@ -359,7 +361,9 @@ class OcuApp(App[int]):
             yield Static("flippers: -", id="flippers")
             yield Static(f"stairs for a/d: {self.stairs}", id="stairs")
         yield Static("", id="tree")
-        yield RichLog(id="log", markup=False, wrap=True)
+        log = RichLog(id="log", markup=False, wrap=True)
+        log.can_focus = False  # the arrow keys drive the robot, they do not scroll the log
+        yield log
         yield Footer()
 
     def on_mount(self) -> None:

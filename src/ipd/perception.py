@@ -17,7 +17,6 @@ from ipd.frames import SensorFrame
 from ipd.profile import ANDROS, PlatformProfile
 from ipd.stair_counter import StairCounter
 
-
 # Frame faults that name one bad sentence or frame, already counted and dropped by the driver
 # ("compass:checksum", "sensor_board:lost", ...): a sample is lost, not the device. They stay in the
 # frame (and so in the trace) but do not stop a climb; a device that sends nothing else goes stale.
@@ -138,10 +137,9 @@ class Perception:
             self._rear_edge_due = True
         if self._rear_edge_due and self.counter.pending != "front":
             self._rear_edge_due = False  # the rear's own detector confirmed the edge
-        if edge_rear or (self._rear_edge_due and self.eow_rear.detected):
-            if self._rear_edge_due:
-                self._rear_edge_due = False
-                event += self.counter.edge("rear")
+        if self._rear_edge_due and (edge_rear or self.eow_rear.detected):
+            self._rear_edge_due = False
+            event += self.counter.edge("rear")
         return event
 
 

@@ -63,12 +63,13 @@ class StairCounterTuning:
     # issue 3 (docs/stair_counter.md): a nosing is a maximum of the median-filtered ADC count that
     # the signal then falls ``prominence_counts`` below (hysteresis).
     prominence_counts: float = 5.0  # ~7 sd of the filtered noise; tools/measure_counter.py
-    depth_frac: float = 0.3  # a nosing rises >= this share of the learned nosing-pocket swing
-    level_frac: float = 0.5  # ... and peaks no lower than this share of the swing below the level
+    depth_frac: float = 0.0  # a nosing rises >= this share of the learned nosing-pocket swing
+    level_frac: float = 0.6  # ... and peaks no lower than this share of the swing below the level
     trend_counts: float = 2.0  # the other sensor moving the wrong way by more: a reversal
+    trend_accept_frac: float = 0.5  # at the wait's end, count only if it moved >= this x trend_counts
     # End of world (thesis 2.3.1): the level reading jumps by more than this (rise >= 6 in, issue 3).
     eow_jump_in: float = 2.5
-    eow_pair_ticks: int = 10  # a counter event this close to the landing edge is the edge itself
+    eow_pair_ticks: int = 10  # unused: the landing edge is now paired per sensor (docs/stair_counter.md)
 
 
 @dataclass(frozen=True, slots=True)

@@ -4,8 +4,9 @@ A trace (``docs/trace_format.md``) holds, per tick, the inputs (time, raw sensor
 received since the last tick) and what the controller made of them (state, tree status, command,
 replies). The Controller is pure, so feeding the inputs back on the recorded clock must give the
 recorded outputs, tick for tick: every tick's command, replies and whole record (state, stage, tree
-statuses and feedback, percepts, counters, events) are compared, and the first tick that differs is
-reported with what differs.
+structure, statuses and changed feedback and values, percepts, counters, events) are compared, and
+the first tick that differs is reported with what differs. A trace's ``tree`` line (the structure of
+a tree started on a tick) is compared as that tick's ``tree_nodes``.
 
 Raw sensor logs that ``ipd`` did not record (CSV or JSON lines of time, IR ADC counts, DWT volts,
 heading; ``docs/replay.md``) are replayed with the behaviour and stairs given on the command line:
@@ -30,7 +31,15 @@ from ipd.controller import Controller, Inbound
 from ipd.frames import NEVER, STOP, ActuatorCommand, SensorFrame
 from ipd.profile import ANDROS, PROFILES, PlatformProfile
 from ipd.stair_geometry import StairParams
-from ipd.trace import TraceError, command_to_json, frame_from_json, read_trace, trace_parts
+from ipd.trace import (
+    TraceError,
+    TreeView,
+    check_tree_line,
+    command_to_json,
+    frame_from_json,
+    read_trace,
+    trace_parts,
+)
 from jaus_codec import Address
 
 MAX_DIFFERENCES = 8  # what differs on the first differing tick, at most this many items
@@ -63,10 +72,36 @@ class Trace:
     header: dict[str, Any]
     ticks: list[TraceTick]
     end: dict[str, Any] | None = None
+    trees: list[tuple[int, dict[str, Any]]] = field(default_factory=list)  # (tick index, tree line)
 
     @property
     def duration_s(self) -> float:
         return self.ticks[-1].t - self.ticks[0].t if self.ticks else 0.0
+
+    def tree_rows(self, tick: TraceTick | int) -> list[dict[str, Any]]:
+        """The tree at ``tick`` (a TraceTick or an index into ``ticks``) as ``BehaviorRunner.snapshot()``
+        rows: the last tree line's structure, the tick's statuses, the feedback and values folded
+        from the tree's first tick up to this one (``[]`` when no tree ran on that tick)."""
+        index = tick if isinstance(tick, int) else tick.tick - self.ticks[0].tick
+        start = max((i for i, _ in self.trees if i <= index), default=None)
+        if start is None:
+            return []
+        view = TreeView()
+        tree = next(line for i, line in reversed(self.trees) if i == start)
+        view.start(tree["nodes"], tree.get("values"))
+        for item in self.ticks[start : index + 1]:
+            view.tick(item.line)
+        return view.rows()
+
+    def each_tree_rows(self) -> Iterator[list[dict[str, Any]]]:
+        """``tree_rows`` of every tick in order, in one pass."""
+        view = TreeView()
+        starts = dict(self.trees)  # a later line for the same tick (a repeat) wins
+        for i, item in enumerate(self.ticks):
+            if i in starts:
+                view.start(starts[i]["nodes"], starts[i].get("values"))
+            view.tick(item.line)
+            yield view.rows()
 
 
 def _numbered(path: str | os.PathLike[str]) -> Iterator[tuple[str, dict[str, Any]]]:
@@ -124,6 +159,8 @@ def load_trace(path: str | os.PathLike[str]) -> Trace:
     """Every tick of a trace, checked; :class:`TraceError` names the file and line of the first bad one."""
     header: dict[str, Any] | None = None
     ticks: list[TraceTick] = []
+    trees: list[tuple[int, dict[str, Any]]] = []
+    tree: tuple[str, dict[str, Any]] | None = None  # a tree line waiting for its tick
     end = None
     for where, line in _numbered(path):
         kind = line.get("kind")
@@ -132,6 +169,10 @@ def load_trace(path: str | os.PathLike[str]) -> Trace:
             continue
         if kind == "end":
             end = line
+            continue
+        if kind == "tree":
+            check_tree_line(where, line)
+            tree = (where, line)
             continue
         if kind != "tick":
             continue  # a later version may add kinds of line; this one replays ticks
@@ -142,12 +183,22 @@ def load_trace(path: str | os.PathLike[str]) -> Trace:
             raise TraceError(
                 f"{where}: tick {line['tick']} follows tick {ticks[-1].tick} (a gap in the trace)"
             )
+        if tree is not None:
+            tree_where, tree_line = tree
+            if tree_line.get("tick") != line["tick"]:
+                raise TraceError(
+                    f"{tree_where}: tree line for tick {tree_line.get('tick')} before tick {line['tick']}"
+                )
+            trees.append((len(ticks), tree_line))
+            if not tree_line.get("repeat"):  # the tree started on this tick: replay compares it
+                line["tree_nodes"] = tree_line["nodes"]
+            tree = None
         ticks.append(TraceTick(where, line, frame, inbox))
     if header is None:
         raise TraceError(f"{path}: empty trace")
     if not ticks:
         raise TraceError(f"{path}: no tick lines")
-    return Trace(str(path), header, ticks, end)
+    return Trace(str(path), header, ticks, end, trees)
 
 
 def profile_of(header: dict[str, Any]) -> PlatformProfile:
@@ -192,7 +243,7 @@ def _diff(path: str, recorded: Any, replayed: Any, out: list[dict[str, Any]]) ->
 
 
 def differences(recorded: dict[str, Any], replayed: dict[str, Any]) -> list[dict[str, Any]]:
-    """What differs between a recorded tick line and its re-execution (keys the recording has)."""
+    """What differs between a recorded tick line and its re-execution (a key either side lacks too)."""
     out: list[dict[str, Any]] = []
     for key, value in recorded.items():
         if key in _NOT_COMPARED:
@@ -203,6 +254,9 @@ def differences(recorded: dict[str, Any], replayed: dict[str, Any]) -> list[dict
         mine = _plain(mine)
         if value != mine:
             _diff(key, value, mine, out)
+    for key in replayed.keys() - recorded.keys():
+        if key not in _NOT_COMPARED:
+            _diff(key, None, _plain(replayed[key]), out)
     return out
 
 

@@ -12,10 +12,11 @@ when the corner falls between polls, and the 31.25 Hz sensor read at 20 Hz jitte
 instant by up to 32 ms, which makes d2 on the slopes as large as at the corners. The decision here
 is a hysteresis (a Schmitt trigger on the turning points): a nosing is a maximum of the 3-median
 filtered count that the count then falls ``prominence_counts`` below. Stops do not count (the
-count stops changing, it does not turn), single-sample spikes are removed by the median, and the
-direction comes from which sensor turns first with a pairing state machine instead of a time
-window, so a stop with a nosing between the sensors, and a reversal there, count right.
-See docs/stair_counter.md for the figures.
+count stops changing, it does not turn), single-sample spikes are removed by the median, a gate
+learned from the accepted nosings (their level and swing) rejects turns far below the nosing
+level, the direction comes from which sensor turns first with a pairing state machine instead of
+a time window, and a trend test across the 1-inch pair tells a crossing from a reversal.
+See docs/stair_counter.md for the rules against the thesis and the figures.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from dataclasses import dataclass
 from ipd.filters import FirstDifference, MedianFilter
 from ipd.profile import StairCounterTuning
 
+REVERSAL_WAIT_TICKS = 4  # how long a nosing may wait for the other sensor's trend (0.2 s)
 
 
 class SecondDifference:
@@ -87,7 +89,7 @@ class NosingDetector:
     )
 
     def __init__(
-        self, prominence: float, median_window: int = 3, depth_frac: float = 0.3, level_frac: float = 0.5
+        self, prominence: float, median_window: int = 3, depth_frac: float = 0.0, level_frac: float = 0.6
     ) -> None:
         self.prominence = prominence
         self.depth_frac = depth_frac
@@ -163,9 +165,12 @@ class NosingDetector:
     def _turn_down(self, y: float) -> bool:
         hi, depth = self.hi, self.hi - self.base
         self._state, self.lo = "falling", y
-        if self.swing is not None and self.level is not None:
-            if depth < self.depth_frac * self.swing or hi < self.level - self.level_frac * self.swing:
-                return False  # a turn of the reading, not a nosing: keep the base
+        if (
+            self.swing is not None
+            and self.level is not None
+            and (depth < self.depth_frac * self.swing or hi < self.level - self.level_frac * self.swing)
+        ):
+            return False  # a turn of the reading, not a nosing: keep the base
         self.base = y
         self.swing = depth if self.swing is None else self.swing + 0.3 * (depth - self.swing)
         self.level = hi if self.level is None else self.level + 0.3 * (hi - self.level)
@@ -209,6 +214,8 @@ class StairCounter:
         self.tick = 0
         self.rejected = 0  # nosings taken for reversals (diagnostics)
         self._other_at_peak = {"front": 0.0, "rear": 0.0}  # the other sensor's count at my peak
+        self._held: tuple[str, int] | None = None  # a nosing waiting for the reversal test
+        self.fired = (False, False)  # which detectors turned down on the last update
 
     def reset(self) -> None:
         """Zero the count and forget the signal history."""
@@ -218,6 +225,7 @@ class StairCounter:
         self.pending = None
         self.tick = 0
         self.rejected = 0
+        self._held = None
 
     def credit(self, delta: int) -> None:
         """Count a step found by other means as if both sensors had crossed it."""
@@ -228,6 +236,7 @@ class StairCounter:
         """``sensor`` has crossed the landing edge (end of world, thesis 2.3.1): a nosing for the
         pairing like any other, so the front's edge counts +1 and the rear's confirms it."""
         (self.front if sensor == "front" else self.rear).force_passed()
+        self._held = None
         return self._nosing(sensor)
 
     def update(self, front_count: float | None, rear_count: float | None) -> int:
@@ -240,26 +249,46 @@ class StairCounter:
         if rear_count is not None:
             self.d2_rear.update(rear_count)
             r = self.rear.update(rear_count)
+        self.fired = (f, r)
         fr, rr = self.front, self.rear
         if fr.hi_tick == fr.tick:
             self._other_at_peak["front"] = rr.y
         if rr.hi_tick == rr.tick:
             self._other_at_peak["rear"] = fr.y
-        order = ("front", "rear") if fr.hi_tick <= rr.hi_tick else ("rear", "front")
         delta = 0
+        if self._held is not None:
+            delta += self._decide(fired=f or r)
+        order = ("front", "rear") if fr.hi_tick <= rr.hi_tick else ("rear", "front")
         for sensor in order:
             if f if sensor == "front" else r:
-                delta += self._candidate(sensor)
+                if self._held is not None:
+                    delta += self._decide(fired=True)
+                self._held = (sensor, self.tick)
+                delta += self._decide(fired=False)
         return delta
 
-    def _candidate(self, sensor: str) -> int:
+    def _decide(self, fired: bool) -> int:
+        """Judge the held nosing on the other sensor's trend since its peak: clearly the way a
+        crossing moves it, count; clearly the other way, a reversal; neither, wait up to
+        ``REVERSAL_WAIT_TICKS`` (or until the next nosing), then count unless it leans the wrong way."""
+        assert self._held is not None
+        sensor, since = self._held
         other = self.rear if sensor == "front" else self.front
         moved = other.y - self._other_at_peak[sensor]
-        expect_rising = self.pending is None
-        if (moved < -self.tuning.trend_counts) if expect_rising else (moved > self.tuning.trend_counts):
+        if self.pending is not None:
+            moved = -moved  # a nosing between the sensors: the other moves away from it
+        tau = self.tuning.trend_counts
+        if moved <= -tau:
+            self._held = None
             self.rejected += 1
             return 0
-        return self._nosing(sensor)
+        if moved >= tau or fired or self.tick - since >= REVERSAL_WAIT_TICKS:
+            self._held = None
+            if moved < self.tuning.trend_accept_frac * tau:
+                self.rejected += 1  # no motion seen on the other sensor: noise, not a crossing
+                return 0
+            return self._nosing(sensor)
+        return 0
 
     def _nosing(self, sensor: str) -> int:
         sign = 1 if sensor == "front" else -1

@@ -1,10 +1,13 @@
 """The trace recorder: one JSON line per tick, flushed as it is written, rotated by size.
 
-The schema is ``docs/trace_format.md``. A line holds what replay needs to re-execute the tick (time,
-raw sensor frame, the datagrams received since the last tick) and what it compares (state, tree
-status, outputs). A crash loses at most the line being written: every line is flushed to the OS
-before the tick ends. Files rotate like ``logging.handlers.RotatingFileHandler`` (``trace`` is the
-newest part, ``trace.1`` the one before, ...), and every part starts with its own header line.
+The schema is ``docs/trace_format.md`` (version 2). A tick line holds what replay needs to re-execute
+the tick (time, raw sensor frame, the datagrams received since the last tick) and what it compares
+(state, tree statuses, outputs). A tree's structure is written once, in a ``tree`` line, when the
+behaviour starts; tick lines carry only its statuses (one character a node) and the feedback and
+values that changed (``TreeView`` folds them back into full rows for ``ipd dot`` and ``ipd plot``).
+A crash loses at most the line being written: every line is flushed to the OS before the tick ends.
+Files rotate like ``logging.handlers.RotatingFileHandler`` (``trace`` is the newest part, ``trace.1``
+the one before, ...); every part starts with its own header line, then the running tree again.
 """
 
 from __future__ import annotations
@@ -19,7 +22,7 @@ from typing import IO, Any
 
 from ipd.frames import ActuatorCommand, SensorFrame
 
-TRACE_VERSION = 1
+TRACE_VERSION = 2
 DEFAULT_MAX_BYTES = 64 * 1024 * 1024
 DEFAULT_BACKUPS = 20
 
@@ -31,17 +34,33 @@ class TraceError(ValueError):
     """A trace that cannot be read: names the file and line."""
 
 
+def _age(value: float) -> float | None:
+    return None if value == math.inf else value
+
+
 def frame_to_json(frame: SensorFrame) -> dict[str, Any]:
-    """A SensorFrame as JSON values: an infinite age (never seen) is written as null."""
-    out: dict[str, Any] = {}
-    for name in _FRAME_FIELDS:
-        value = getattr(frame, name)
-        if name in _AGE_FIELDS and math.isinf(value):
-            value = None
-        elif name == "faults":
-            value = list(value)
-        out[name] = value
-    return out
+    """A SensorFrame as JSON values, exact: an infinite age (never seen) is written as null.
+
+    Field by field, no reflection: it runs every tick (a test checks it names every field)."""
+    f = frame
+    return {
+        "t": f.t,
+        "ir_front_adc": f.ir_front_adc,
+        "ir_rear_adc": f.ir_rear_adc,
+        "ir_front_in": f.ir_front_in,
+        "ir_rear_in": f.ir_rear_in,
+        "dwt_front_v": f.dwt_front_v,
+        "dwt_rear_v": f.dwt_rear_v,
+        "track_front_deg": f.track_front_deg,
+        "track_rear_deg": f.track_rear_deg,
+        "heading_deg": f.heading_deg,
+        "pitch_deg": f.pitch_deg,
+        "roll_deg": f.roll_deg,
+        "ir_age_s": _age(f.ir_age_s),
+        "dwt_age_s": _age(f.dwt_age_s),
+        "compass_age_s": _age(f.compass_age_s),
+        "faults": list(f.faults),
+    }
 
 
 def frame_from_json(data: dict[str, Any]) -> SensorFrame:
@@ -90,6 +109,7 @@ class TraceWriter:
         self.fsync = fsync
         self.part = 0
         self.lines = 0
+        self.tree = TreeView()  # the running tree as written so far, repeated in each new part
         self._file: IO[str] = self._open()
 
     def _open(self) -> IO[str]:
@@ -100,18 +120,30 @@ class TraceWriter:
         return f
 
     def write(self, line: dict[str, Any]) -> None:
-        """Write one line (``version`` and ``kind`` are added when missing) and flush it."""
+        """Write one line (``version`` and ``kind`` are added when missing) and flush it.
+
+        A tick line given with ``tree_nodes`` (a tree started on that tick) is written as a ``tree``
+        line followed by the tick line without that key."""
         body = {"version": TRACE_VERSION, "kind": "tick", **line}
+        tree_text = ""
+        nodes = body.pop("tree_nodes", None)
+        if nodes is not None:
+            tree = {"version": TRACE_VERSION, "kind": "tree", "tick": body.get("tick"), "nodes": nodes}
+            tree_text = json.dumps(tree, separators=(",", ":"), allow_nan=False) + "\n"
         text = json.dumps(body, separators=(",", ":"), allow_nan=False) + "\n"
-        if self.max_bytes and self._file.tell() + len(text) > self.max_bytes and self.lines:
-            self._rotate()
-        self._file.write(text)
+        if self.max_bytes and self._file.tell() + len(tree_text) + len(text) > self.max_bytes and self.lines:
+            self._rotate(body.get("tick"), fresh_tree=nodes is not None)
+        if nodes is not None:
+            self.tree.start(nodes)
+        if body["kind"] == "tick":
+            self.tree.tick(body)
+        self._file.write(tree_text + text)
         self._file.flush()
         if self.fsync:
             os.fsync(self._file.fileno())
         self.lines += 1
 
-    def _rotate(self) -> None:
+    def _rotate(self, tick: Any = None, fresh_tree: bool = False) -> None:
         self._file.close()
         for i in range(self.backups - 1, 0, -1):
             older = self.path.with_name(f"{self.path.name}.{i}")
@@ -122,6 +154,11 @@ class TraceWriter:
         self.part += 1
         self.lines = 0
         self._file = self._open()
+        if self.tree.nodes is not None and not fresh_tree:
+            # A part read alone still knows the running tree: its structure and values so far.
+            repeat = {"version": TRACE_VERSION, "kind": "tree", "tick": tick, "repeat": True}
+            repeat |= {"nodes": self.tree.nodes, "values": self.tree.values_json()}
+            self._file.write(json.dumps(repeat, separators=(",", ":"), allow_nan=False) + "\n")
 
     def close(self) -> None:
         if not self._file.closed:
@@ -132,6 +169,79 @@ class TraceWriter:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+STATUS_NAME = {"S": "SUCCESS", "F": "FAILURE", "R": "RUNNING", "-": "INVALID"}
+"""The status characters of a tick line's ``tree`` string (``ipd.trees.runner.STATUS_CHAR``)."""
+
+
+class TreeView:
+    """A trace's tree folded back into ``BehaviorRunner.snapshot()`` rows (docs/trace_format.md).
+
+    ``start(nodes)`` on a ``tree`` line, ``tick(line)`` on every tick line in order; ``rows()`` is the
+    tree as of the last tick: each node's static fields, its status from the tick's status string,
+    and its feedback and values accumulated from the ``tree_changes`` of every tick since the start.
+    """
+
+    def __init__(self) -> None:
+        self.nodes: list[list[Any]] | None = None
+        self.values: list[dict[str, Any]] = []
+        self.statuses: str | None = None
+
+    def start(self, nodes: list[list[Any]], values: list[list[Any]] | None = None) -> None:
+        self.nodes = nodes
+        self.values = [{"feedback": ""} for _ in nodes]
+        self.statuses = None
+        for i, changed in values or ():
+            self.values[i].update(changed)
+
+    def tick(self, line: dict[str, Any]) -> None:
+        self.statuses = line.get("tree")
+        if self.statuses is None:  # no tree on this tick: the next one starts with its own tree line
+            self.nodes = None
+        if self.nodes is None:
+            return
+        for i, changed in line.get("tree_changes") or ():
+            self.values[i].update(changed)
+
+    def values_json(self) -> list[list[Any]]:
+        return [[i, v] for i, v in enumerate(self.values) if v != {"feedback": ""}]
+
+    def rows(self) -> list[dict[str, Any]]:
+        """The tree of the last tick (``[]`` when no tree ran on it)."""
+        nodes, statuses = self.nodes, self.statuses
+        if nodes is None or not statuses or len(statuses) != len(nodes):
+            return []
+        rows = []
+        for (i, name, kind, parent, stage), status, values in zip(nodes, statuses, self.values, strict=True):
+            row = {"id": i, "name": name, "type": kind, "parent": parent, "status": STATUS_NAME.get(status)}
+            row["feedback"] = values.get("feedback", "")
+            if stage is not None:
+                row["stage"] = stage
+            row.update((k, v) for k, v in values.items() if k != "feedback")
+            rows.append(row)
+        return rows
+
+
+def check_tree_line(where: str, line: dict[str, Any]) -> None:
+    """Raise :class:`TraceError` unless ``line`` is a well-formed ``tree`` line."""
+    nodes = line.get("nodes")
+    if not isinstance(nodes, list) or not all(
+        isinstance(n, list) and len(n) == 5 and n[0] == i for i, n in enumerate(nodes)
+    ):
+        raise TraceError(f"{where}: tree line without nodes [[id, name, type, parent, stage], ...]")
+    if any(n[3] is not None and not (isinstance(n[3], int) and 0 <= n[3] < n[0]) for n in nodes):
+        raise TraceError(f"{where}: tree line with a parent that is not an earlier node")
+    values = line.get("values", [])
+    if not isinstance(values, list) or not all(
+        isinstance(v, list)
+        and len(v) == 2
+        and isinstance(v[0], int)
+        and 0 <= v[0] < len(nodes)
+        and isinstance(v[1], dict)
+        for v in values
+    ):
+        raise TraceError(f"{where}: tree line values are not [[id, {{key: value}}], ...]")
 
 
 def trace_parts(path: str | os.PathLike[str]) -> list[Path]:
@@ -164,7 +274,11 @@ def read_trace(path: str | os.PathLike[str], follow_rotation: bool = True) -> It
                 except ValueError:
                     raise TraceError(f"{file}:{number}: not a JSON line") from None
                 if not isinstance(line, dict) or line.get("version") != TRACE_VERSION:
-                    raise TraceError(f"{file}:{number}: not a version {TRACE_VERSION} trace line")
+                    older = isinstance(line, dict) and line.get("version") == 1
+                    raise TraceError(
+                        f"{file}:{number}: not a version {TRACE_VERSION} trace line"
+                        + (" (a version 1 trace: record it again with this ipd)" if older else "")
+                    )
                 if number == 1 and line.get("kind") != "header":
                     raise TraceError(f"{file}:1: a trace part must start with a header line")
                 yield line

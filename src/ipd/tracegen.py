@@ -269,6 +269,9 @@ def generate(spec: TraceSpec, profile: PlatformProfile = ANDROS) -> Trace:
         xf = xc + profile.ir_front_x_in * math.cos(beta)
         xc += (0.6 * spec.run_in - xf % spec.run_in) % spec.run_in
         x_goal = x_top - half - spec.run_in
+        # End with the front beam mid-tread too: a crossing needs some travel past it to be seen.
+        xg = x_goal + profile.ir_front_x_in * math.cos(beta)
+        x_goal += (0.5 * spec.run_in - xg) % spec.run_in
     noise = IRNoise(spec.noise_sd_counts, spec.spike_prob, 0.1)
     models = [
         GP2D12Model(profile.gp2d12, noise, np.random.default_rng(rng.integers(1 << 32))) for _ in sensors

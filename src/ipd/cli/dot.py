@@ -72,7 +72,7 @@ def _from_trace(args: argparse.Namespace) -> str:
         item = before[-1]
     else:
         item = ticks[-1]
-    rows: list[dict[str, Any]] = item.line.get("tree") or []
+    rows: list[dict[str, Any]] = trace.tree_rows(item)  # folded from the trace's tree lines (v2)
     return tree_dot(rows, title=legend_title(item.line))
 
 

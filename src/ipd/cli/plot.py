@@ -31,8 +31,8 @@ def run(args: argparse.Namespace) -> int:
     except TraceError as exc:
         raise UsageError(str(exc)) from None
     lines = [
-        tick.line
-        for tick in trace.ticks
+        {**tick.line, "tree": rows}  # the tree's rows folded back from the trace's tree lines (v2)
+        for tick, rows in zip(trace.ticks, trace.each_tree_rows(), strict=True)
         if (args.t_from is None or tick.t >= args.t_from) and (args.until is None or tick.t <= args.until)
     ]
     if not lines:
