@@ -1,7 +1,10 @@
-"""Replay speed as a multiple of real time (issue 7 aims for >= 500x).
+"""Replay speed as a multiple of real time (issue 7 aims for >= 500x), and the trace's cost.
 
-Records a simulated ascent through the Controller (``ipd.recording``), then replays it with and
-without comparison, best of ``--repeat`` runs. Usage: ``python tools/bench_replay.py [--steps 12]``.
+Records a simulated ascent through the Controller (``ipd.recording``), then, best of ``--repeat``
+runs: the Controller's own step alone (ticks/s), and replay with and without comparison. Each is
+timed on the wall clock and on this process's CPU time (``cpu``): the machine is shared, and the CPU
+figure is the one other engineers' jobs do not move. Also the trace's bytes a tick. Usage:
+``python tools/bench_replay.py [--steps 12] [--repeat 5] [--trace FILE]``.
 """
 
 from __future__ import annotations
@@ -13,14 +16,31 @@ import time
 from pathlib import Path
 
 from ipd.recording import run_recorded
-from ipd.replay import load_trace, replay_trace
+from ipd.replay import Trace, controller_for, load_trace, replay_trace
 from ipd.stair_geometry import StairParams
+
+
+def _steps_only(trace: Trace) -> tuple[float, float]:
+    """(wall s, cpu s) of ``Controller.step`` over every tick, nothing else."""
+    controller = controller_for(trace.header)
+    wall, cpu = time.perf_counter(), time.process_time()
+    for item in trace.ticks:
+        controller.step(item.t, item.frame, item.inbox)
+    return time.perf_counter() - wall, time.process_time() - cpu
+
+
+def _replay(trace: Trace, compare: bool) -> tuple[float, float]:
+    cpu = time.process_time()
+    report = replay_trace(trace, compare=compare)
+    cpu = time.process_time() - cpu
+    assert report.identical, report.first_difference
+    return report.wall_s, cpu
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=12)
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--trace", help="an existing trace to replay instead of recording one")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
@@ -30,16 +50,29 @@ def main() -> None:
         t0 = time.perf_counter()
         trace = load_trace(path)
         load_s = time.perf_counter() - t0
-        out = {"ticks": len(trace.ticks), "sim_s": round(trace.duration_s, 2), "load_s": round(load_s, 3)}
+        n, span = len(trace.ticks), trace.duration_s + 0.05
+        size = sum(p.stat().st_size for p in [path])
+        out = {
+            "ticks": n,
+            "sim_s": round(trace.duration_s, 2),
+            "trace_bytes": size,
+            "bytes_per_tick": round(size / n),
+            "load_s": round(load_s, 3),
+        }
+        replay_trace(trace, compare=False)  # warm up: imports (py_trees, the trees) happen once
+        runs = [_steps_only(trace) for _ in range(args.repeat)]
+        wall, cpu = min(r[0] for r in runs), min(r[1] for r in runs)
+        out["step_us_per_tick"] = round(wall / n * 1e6, 1)
+        out["step_ticks_per_s"] = round(n / wall)
+        out["step_ticks_per_s_cpu"] = round(n / cpu)
         for compare in (True, False):
-            best = min(
-                (replay_trace(trace, compare=compare) for _ in range(args.repeat)), key=lambda r: r.wall_s
-            )
-            assert best.identical
             key = "compare" if compare else "no_compare"
-            out[f"{key}_wall_s"] = round(best.wall_s, 3)
-            out[f"{key}_x_real_time"] = round(best.speed_x, 1)
-            out[f"{key}_us_per_tick"] = round(best.wall_s / best.ticks * 1e6, 1)
+            runs = [_replay(trace, compare) for _ in range(args.repeat)]
+            wall, cpu = min(r[0] for r in runs), min(r[1] for r in runs)
+            out[f"{key}_wall_s"] = round(wall, 3)
+            out[f"{key}_us_per_tick"] = round(wall / n * 1e6, 1)
+            out[f"{key}_x_real_time"] = round(span / wall, 1)
+            out[f"{key}_x_real_time_cpu"] = round(span / cpu, 1)
         out["with_load_x_real_time"] = round(trace.duration_s / (load_s + out["compare_wall_s"]), 1)
     print(json.dumps(out))
 

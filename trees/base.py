@@ -18,6 +18,7 @@ from __future__ import annotations
 import typing
 
 import py_trees
+import py_trees.logging as _pt_logging
 from py_trees.blackboard import Blackboard
 from py_trees.common import Access, Status
 
@@ -77,6 +78,27 @@ class IPDBehaviour(py_trees.behaviour.Behaviour):
         self.namespace = DEFAULT_NAMESPACE
         self._read_paths: dict[str, str] = {}
         self._write_paths: dict[str, str] = {}
+
+    def tick(self) -> typing.Iterator[py_trees.behaviour.Behaviour]:
+        """py_trees' ``Behaviour.tick`` (2.x), step for step, without its per-tick costs that change
+        nothing: the debug message is formatted only when py_trees logs at DEBUG, and the status is
+        checked by type instead of against ``list(Status)`` rebuilt on every tick of every node (a
+        test runs whole behaviours both ways and compares every tick)."""
+        if _pt_logging.level < _pt_logging.Level.INFO:
+            self.logger.debug(f"{self.__class__.__name__}.tick()")
+        if self.status is not Status.RUNNING:
+            self.initialise()
+        # don't set self.status yet, terminate() may need to check what the current state is first
+        new_status = self.update()
+        if type(new_status) is not Status:
+            self.logger.error(
+                f"A behaviour returned an invalid status, setting to INVALID [{new_status}][{self.name}]"
+            )
+            new_status = Status.INVALID
+        if new_status is not Status.RUNNING:
+            self.stop(new_status)
+        self.status = new_status
+        yield self
 
     def setup(self, **kwargs: typing.Any) -> None:
         """Register this behaviour's keys under ``namespace`` (a kwarg of py_trees' setup)."""

@@ -135,11 +135,17 @@ class Perception:
             self.counter.pending = None
             event = self.counter.edge("front")
             self._rear_edge_due = True
-        if self._rear_edge_due and self.counter.pending != "front":
-            self._rear_edge_due = False  # the rear's own detector confirmed the edge
-        if self._rear_edge_due and (edge_rear or self.eow_rear.detected):
+        elif self._rear_edge_due:
+            # The landing edge is between the sensors: the robot stops here and lowers its flippers
+            # (thesis 3.2.7), pitching in place, which sweeps the front beam; a turn of the reading
+            # now is that sweep, not a nosing. Only the rear's own crossing of the edge counts.
+            self._base += event
+            self.counter.pending = "front"
+            event = 0
+        if self._rear_edge_due and (edge_rear or self.counter.fired[1]):
             self._rear_edge_due = False
             event += self.counter.edge("rear")
+            self.counter.front.force_passed(forget=True)  # the front starts afresh on the flight
         return event
 
 

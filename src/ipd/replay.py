@@ -320,6 +320,11 @@ def replay_trace(
     done = 0
     t_start = trace.ticks[0].t
     t_end = t_start
+    # The trees (and py_trees) are imported on the first Set Behavior; do it before the clock starts,
+    # so the speed reported is the replay's, not a one-time import's.
+    import ipd.trees.builders
+    import ipd.trees.runner  # noqa: F401
+
     start = time.perf_counter()
     for item in trace.ticks:
         if until is not None and item.t > until:

@@ -147,16 +147,15 @@ class NosingDetector:
             self._state, self.lo, self.base = "falling", y, y
         return False
 
-    def force_passed(self) -> None:
-        """This sensor has just crossed a nosing found by other means (the landing edge).
-
-        On the landing the sensor read its own height above the contact line, which is what it
-        reads over every nosing of the flight: that is the nosing level, and the jump the swing,
-        until the flight's own nosings refine them."""
-        level = max(self.hi, self.y)
-        if self.level is None:
-            self.level, self.swing = level, max(level - self.y, self.prominence)
+    def force_passed(self, forget: bool = False) -> None:
+        """This sensor has just crossed a nosing found by other means (the landing edge). The
+        landing reading does not seed the nosing level: a descent on lowered flippers may ride the
+        first steps well above the stair line (the simulator's protocol-2 descent sees them 8-9 in
+        away at 4 in sensor height), so the level is learned from the flight's own nosings;
+        ``forget`` drops what was learned before (turns of the reading on the landing)."""
         self._state, self.lo, self.base = "falling", self.y, self.y
+        if forget:
+            self.level = self.swing = None
 
     def turning_down_near(self, tick: int) -> bool:
         """Rising with its maximum within a tick of ``tick`` and already below it: about to turn."""
@@ -235,7 +234,7 @@ class StairCounter:
     def edge(self, sensor: str) -> int:
         """``sensor`` has crossed the landing edge (end of world, thesis 2.3.1): a nosing for the
         pairing like any other, so the front's edge counts +1 and the rear's confirms it."""
-        (self.front if sensor == "front" else self.rear).force_passed()
+        (self.front if sensor == "front" else self.rear).force_passed(forget=True)
         self._held = None
         return self._nosing(sensor)
 

@@ -12,6 +12,7 @@ import pytest
 from seeing_helpers import ipd, lines_of
 
 from ipd.dot import STATUS_FILL, bare_rows, render, tree_dot
+from ipd.replay import load_trace
 from ipd.stair_geometry import StairParams
 
 NODE = re.compile(r'^\s+n(\d+) \[label="(.*?)", fillcolor="(#[0-9a-f]+)"', re.M)
@@ -42,20 +43,25 @@ def test_bare_tree_cli_both_behaviours():
 
 
 def test_trace_tick_shows_each_node_status_feedback_and_values(ascent_trace):
-    lines = [line for line in lines_of(ascent_trace) if line.get("kind") == "tick" and line.get("tree")]
-    line = lines[len(lines) // 2]
+    trace = load_trace(ascent_trace)
+    running = [item for item in trace.ticks if item.line.get("tree")]
+    item = running[len(running) // 2]
+    line, rows = item.line, trace.tree_rows(item)  # the trace's tree folded back into snapshot rows
+    assert [r["status"][0] for r in rows] == [{"-": "I"}.get(c, c) for c in line["tree"]]
     done = ipd("dot", "--trace", str(ascent_trace), "--tick", str(line["tick"]))
     assert done.returncode == 0, done.stderr
     nodes = _nodes(done.stdout)
-    assert len(nodes) == len(line["tree"])
-    for row in line["tree"]:
+    tree_line = next(x for x in lines_of(ascent_trace) if x["kind"] == "tree")
+    assert len(nodes) == len(rows) == len(tree_line["nodes"])
+    for row in rows:
         label, fill = nodes[row["id"]]
         assert fill == STATUS_FILL[row["status"]]
         if row["feedback"]:
             assert row["feedback"][:20].replace('"', '\\"') in label
-    counter = next(r for r in line["tree"] if r["type"] == "StairCounterGuard")
+    counter = next(r for r in rows if r["type"] == "StairCounterGuard")
     assert f"steps = {counter['steps']}" in nodes[counter["id"]][0]
-    skew = next(r for r in line["tree"] if r["type"] == "SkewAlignmentGuard")
+    assert counter["steps"] == line["percepts"]["step_count"]
+    skew = next(r for r in rows if r["type"] == "SkewAlignmentGuard")
     assert "skew_deg = " in nodes[skew["id"]][0]
     assert f"tick {line['tick']}" in done.stdout  # the title names the tick
 

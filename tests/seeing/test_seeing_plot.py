@@ -23,6 +23,6 @@ def test_plot_a_window_and_bad_inputs(ascent_trace, tmp_path):
     empty = ipd("plot", str(ascent_trace), "-o", str(out), "--from", "9999")
     assert empty.returncode == 2 and empty.stderr.count("\n") == 1
     bad = tmp_path / "bad.jsonl"
-    bad.write_text('{"version": 1, "kind": "header"}\n{"version": 1, "kind": "tick", "t":\n')
+    bad.write_text('{"version": 2, "kind": "header"}\n{"version": 2, "kind": "tick", "t":\n')
     done = ipd("plot", str(bad), "-o", str(out))
     assert done.returncode == 2 and "bad.jsonl:2" in done.stderr

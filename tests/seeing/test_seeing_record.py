@@ -4,11 +4,15 @@ from __future__ import annotations
 
 from seeing_helpers import ipd, lines_of
 
+from ipd.trace import TRACE_VERSION
+
 
 def test_recorded_sim_trace_is_a_service_trace(ascent_trace):
     lines = lines_of(ascent_trace)
-    header, ticks, end = lines[0], lines[1:-1], lines[-1]
-    assert header["kind"] == "header" and header["version"] == 1
+    header, end = lines[0], lines[-1]
+    ticks = [line for line in lines[1:-1] if line["kind"] != "tree"]  # a tree line per behaviour
+    assert header["kind"] == "header" and header["version"] == TRACE_VERSION
+    assert [line["kind"] for line in lines].count("tree") == 1
     assert {"profile", "tick_s", "address", "controller"} <= set(header)
     assert end["kind"] == "end" and end["reason"] == "complete" and end["ticks"] == len(ticks)
     assert [t["tick"] for t in ticks] == list(range(len(ticks)))

@@ -19,17 +19,17 @@ from ipd.trace import TRACE_VERSION
 def recorded(tmp_path_factory):
     """A short simulated ascent recorded in-process, with the runner's own snapshot of every tick."""
     path = tmp_path_factory.mktemp("v2") / "ascent.jsonl"
-    snapshots: dict[int, list[dict]] = {}
+    snapshots: dict[int, list[dict]] = {}  # tick index -> the running tree's snapshot
     original = Controller._record
+    ticks = iter(range(1_000_000))
 
     def spy(self, percepts):
         record = original(self, percepts)
+        index = next(ticks)
         if self.running is not None:
-            snapshots[len(snapshots_ticks)] = self.running.runner.snapshot()
-        snapshots_ticks.append(1)
+            snapshots[index] = self.running.runner.snapshot()
         return record
 
-    snapshots_ticks: list[int] = []
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(Controller, "_record", spy)
         summary = run_recorded("ascend", StairParams(7, 11, 3, 90.0), path, seed=3)
@@ -38,7 +38,7 @@ def recorded(tmp_path_factory):
 
 
 def _same_value(recorded, live):
-    if isinstance(live, float) and live is not None:
+    if isinstance(live, float):
         return recorded == pytest.approx(live, abs=1e-4) if math.isfinite(live) else recorded is None
     return recorded == live
 
@@ -73,7 +73,8 @@ def test_structure_once_statuses_as_a_string_and_only_changes(recorded):
     after = lines[lines.index(trees[0]) + 1]
     assert after["kind"] == "tick" and after["tick"] == trees[0]["tick"]  # the tick it started on
     with_tree = [t for t in ticks if t["tree"]]
-    assert with_tree and all(len(t["tree"]) == len(nodes) and set(t["tree"]) <= set("SFR-") for t in with_tree)
+    assert with_tree
+    assert all(len(t["tree"]) == len(nodes) and set(t["tree"]) <= set("SFR-") for t in with_tree)
     # Most ticks change a handful of nodes, never re-send all of them.
     changed = [len(t["tree_changes"]) for t in with_tree[1:]]
     assert max(changed) < len(nodes) and sorted(changed)[len(changed) // 2] <= 5
@@ -82,7 +83,8 @@ def test_structure_once_statuses_as_a_string_and_only_changes(recorded):
 def test_the_completion_tick_shows_the_finished_tree(recorded):
     path, _ = recorded
     trace = load_trace(path)
-    (done,) = [i for i, t in enumerate(trace.ticks) if any(e["event"] == "complete" for e in t.line["events"])]
+    events = [[e["event"] for e in t.line["events"]] for t in trace.ticks]
+    (done,) = [i for i, kinds in enumerate(events) if "complete" in kinds]
     line = trace.ticks[done].line
     assert line["behaviour"] is None and line["tree"][0] == "S"  # the root succeeded, as recorded
     rows = trace.tree_rows(done)
@@ -102,7 +104,8 @@ def test_a_wrong_status_or_change_is_a_difference(recorded, tmp_path):
     write_lines(edited, lines)
     report = replay_trace(load_trace(edited))
     assert report.first_difference["tick"] == lines[i]["tick"]
-    assert {d["what"].split("[")[0] for d in report.first_difference["differences"]} == {"tree", "tree_changes"}
+    what = {d["what"].split("[")[0] for d in report.first_difference["differences"]}
+    assert what == {"tree", "tree_changes"}
 
 
 def test_an_edited_tree_line_is_a_difference_at_its_tick(recorded, tmp_path):
