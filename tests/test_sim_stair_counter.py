@@ -2,8 +2,8 @@
 
 The flight part is exact: every nosing the beams pass is counted, a slide back of two steps takes
 two off. The whole-run figure also takes in the apex, where the chassis rocks down onto the
-landing on its front flippers and the beams' distance to the landing turns once more: see the
-strict xfail below and docs/simulator.md ("Known interactions with the stair counter").
+landing on its front flippers. The scripted descent harness is a known miss: see the strict
+xfail below and docs/simulator.md ("Known interactions with the stair counter").
 """
 
 from __future__ import annotations
@@ -55,11 +55,6 @@ def test_slip_back_two_steps_takes_two_off(seed: int):
     assert count_when_beams_passed(ticks, counts, 12) == 12
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="stair counter: the chassis rocking down over the apex on its front flippers makes the "
-    "beams' distance to the landing turn once more, counted +-1 (reported to the counter's owner)",
-)
 def test_twelve_step_climb_final_count_after_the_apex():
     results = [counted("ascend", seed)[1][-1] for seed in range(4)]
     assert results == [12, 12, 12, 12]
@@ -67,8 +62,8 @@ def test_twelve_step_climb_final_count_after_the_apex():
 
 @pytest.mark.xfail(
     strict=True,
-    reason="descent: after the end-of-world credit the rear sensor's view of the landing edge counts "
-    "-1 (StairCounter.credit clears `pending`), which inverts the later pairings",
+    reason="scripted descent (not the IPD's tree): the harness keeps the chassis level over nosing N-1, "
+    "so the beams see a drop-off rather than a V and the count ends 1-3 short",
 )
 def test_twelve_step_descent_counts_twelve():
     results = [counted("descend", seed)[1][-1] for seed in range(4)]
