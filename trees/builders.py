@@ -34,8 +34,16 @@ ASCEND_PCT = 40.0
 DESCEND_PCT = 30.0
 EDGE_PCT = 20.0
 """Creep towards the landing edge so the end of world stops the robot before it tips."""
-D1_OVER_EDGE_FRACTION = 0.3
-"""Descend protocol 1: the body has tipped over the edge once nose-down by this fraction of beta."""
+CATCH_PCT = 20.0
+"""Ascending over the apex at half speed, so the front tracks are down before the centre of mass
+passes the edge even on a 2-step flight, where the last step is counted only ~13 in before it and
+the front tracks still stand at beta (ascend protocol 1): 80 deg at 20 deg/s is 4 s, 6.4 in at 20 %."""
+OVER_EDGE_IN = 6.0
+"""Descend protocol 1: drive the centre of mass this far past the landing edge (beyond the front IR
+beam's lead) before the front tracks rise, so the body already rests on the lowered front tracks."""
+D1_NOSE_DOWN_FRACTION = 0.3
+"""Descend protocol 1: nose down by this fraction of beta = tipped onto the flight (a short flight
+tips the body less than beta: 2 steps span landing edge to floor)."""
 CLEAR_IN = 40.0
 """Drive this far past the level point: half the chassis plus a flipper plus 4 in, so the whole body,
 flipper tips included, is off the flight (on the landing or the floor)."""
@@ -119,12 +127,18 @@ def ascend_protocol_2(profile: PlatformProfile = ANDROS, controller: str = "pred
 
 def descend_protocol_1(profile: PlatformProfile = ANDROS, controller: str = "predictive") -> Behaviour:
     """Descend protocol 1 (thesis 3.2.6): drive to the edge; front tracks down to catch; drive over the
-    edge with the front tracks parallel to the ground; on the floor, drive away."""
+    edge with the front tracks parallel to the ground; on the floor, drive away.
+
+    Triggers are what the controller perceives: the edge by end of world; "over the edge" by the
+    distance dead-reckoned from the commanded speed (the centre of mass past the edge: the front IR
+    beam's lead ``ir_front_x_in`` plus ``OVER_EDGE_IN``), because on a short flight the lowered
+    flippers hold the body up and its pitch says nothing (2 steps: ~4 deg); "on the floor" by the
+    compass, nose down then level."""
     t = "D1"
     catch = [_flip(t, "front", "down_to_catch", profile, controller)]
     level_front = [_flip(t, "front", "parallel_to_ground_on_flight", profile, controller)]
-    # a short flight never pitches the body to beta: over the edge is a third of it (beyond the thesis)
-    on_flight = WaitForPitch(f"{t} over the edge", "on_flight", profile, fraction=D1_OVER_EDGE_FRACTION)
+    over = Drive(f"{t} over the edge", DESCEND_PCT, profile, distance_in=profile.ir_front_x_in + OVER_EDGE_IN)
+    nose_down = WaitForPitch(f"{t} nose down", "on_flight", profile, fraction=D1_NOSE_DOWN_FRACTION)
     return py_trees.composites.Sequence(
         "Descend protocol 1",
         memory=True,
@@ -132,10 +146,10 @@ def descend_protocol_1(profile: PlatformProfile = ANDROS, controller: str = "pre
             IsProtocol(f"{t} protocol 1?", 1, profile),
             _drive_until(t, 1, "drive to the edge", EDGE_PCT, profile, [_edge(t, profile)]),
             Stage(2, f"{t}.2 front tracks down to catch", catch),
-            _drive_until(t, 3, "drive over the edge", DESCEND_PCT, profile, [on_flight]),
+            Stage(3, f"{t}.3 drive over the edge", [over], until=over),
             _drive_until(
                 t, 4, "front tracks parallel to the ground, onto the floor", DESCEND_PCT, profile,
-                [_last_step(t, profile), _level(t, "floor", profile)], level_front, finish_actions=True,
+                [nose_down, _level(t, "floor", profile)], level_front, finish_actions=True,
             ),
             _clear(t, 5, "drive away", DESCEND_PCT, profile),
             Stage(6, f"{t}.6 stop", [StopRobot(f"{t} stop", profile)]),
@@ -153,9 +167,24 @@ def descend_protocol_2(profile: PlatformProfile = ANDROS, controller: str = "pre
         _flip(t, "front", "down_to_catch", profile, controller),
         _flip(t, "rear", "rear_down_to_rotate", profile, controller),
     ]
-    on_flight = WaitForPitch(f"{t} on the flight", "on_flight", profile)
-    third_to_last = WaitForSteps(f"{t} third to last step", from_end=2, profile=profile)
-    rear_level = [_flip(t, "rear", "rear_horizontal", profile, controller)]
+    # on the flight: by the compass, or at the latest once the whole contact line is past the edge
+    on_flight = _any(
+        f"{t}.3 until",
+        [
+            WaitForPitch(f"{t} on the flight", "on_flight", profile),
+            Drive(f"{t}.3 drive", DESCEND_PCT, profile,
+                  distance_in=profile.ir_front_x_in + profile.chassis_length_in / 2),
+        ],
+    )
+    # the count, or the floor if the counter fell behind: a stage must never wait for ever
+    third_to_last = _any(
+        f"{t}.4 until",
+        [WaitForSteps(f"{t} third to last step", from_end=2, profile=profile), _level(t, "floor early", profile)],
+    )
+    on_the_flight = [
+        _flip(t, "rear", "rear_horizontal", profile, controller),
+        _flip(t, "front", "parallel_with_stair_line", profile, controller),
+    ]
     front_level = [_flip(t, "front", "parallel_to_ground_on_flight", profile, controller)]
     return py_trees.composites.Sequence(
         "Descend protocol 2",
@@ -164,20 +193,24 @@ def descend_protocol_2(profile: PlatformProfile = ANDROS, controller: str = "pre
             IsProtocol(f"{t} protocol 2?", 2, profile),
             _drive_until(t, 1, "drive to the edge", EDGE_PCT, profile, [_edge(t, profile)]),
             Stage(2, f"{t}.2 front tracks down to catch, rear tracks down to rotate", catch),
-            _drive_until(t, 3, "forward until the main tracks are on the stairs", DESCEND_PCT, profile,
-                         [on_flight]),
+            Stage(3, f"{t}.3 forward until the main tracks are on the stairs", [on_flight], until=on_flight),
             _drive_until(
                 t, 4, "rear tracks horizontal, down to the third to last step", DESCEND_PCT, profile,
-                [third_to_last], rear_level,
+                [third_to_last], on_the_flight,
             ),
             _drive_until(
                 t, 5, "front tracks parallel to the ground, onto the floor", DESCEND_PCT, profile,
-                [_last_step(t, profile), _level(t, "floor", profile)], front_level, finish_actions=True,
+                [_level(t, "floor", profile)], front_level, finish_actions=True,
             ),
             _clear(t, 6, "drive off and away", DESCEND_PCT, profile),
             Stage(7, f"{t}.7 stop", [StopRobot(f"{t} stop", profile)]),
         ],
     )  # fmt: skip
+
+
+def _any(name: str, children: list[Behaviour]) -> py_trees.composites.Parallel:
+    """Succeeds as soon as one child does (the others are stopped): "whichever comes first"."""
+    return py_trees.composites.Parallel(name, ParallelPolicy.SuccessOnOne(), children)
 
 
 def _edge(tag: str, profile: PlatformProfile) -> FindLandingEdge:
@@ -206,7 +239,7 @@ def _over_the_apex(tag: str, number: int, profile: PlatformProfile, controller: 
     catch = [_flip(tag, "front", "down_to_catch", profile, controller)]
     flat = [_flip(tag, "front", "parallel_to_ground", profile, controller)]
     return [
-        _drive_until(tag, number, "front tracks down to catch over the apex", ASCEND_PCT, profile,
+        _drive_until(tag, number, "front tracks down to catch over the apex", CATCH_PCT, profile,
                      [over], catch),
         _drive_until(
             tag, number + 1, "front tracks parallel to the ground on the landing", ASCEND_PCT, profile,

@@ -120,8 +120,11 @@ class WaitForPitch(_Wait):
     """Wait until the chassis pitch (compass tilt, thesis 2.3.3) reaches a band that marks a place on
     the flight: ``level`` (|pitch| <= ``level_deg`` for ``hold_s``: on the landing or the floor) or
     ``on_flight`` (nose down by at least ``fraction`` x beta: the main tracks are on the stairs,
-    thesis 3.2.7) or ``over_apex`` (climbing, the pitch has fallen to ``fraction`` x beta: the body
-    is tipping onto the landing). Fails if the compass is silent."""
+    thesis 3.2.7) or ``over_apex`` (climbing, the pitch has fallen to ``fraction`` x the highest
+    pitch seen since the wait began: the body is tipping onto the landing). The apex is relative to
+    the peak, not to beta, because a short flight never pitches the body to beta (a 2-step flight
+    under a 40 in chassis tops out near asin(2 rise / 40)); a peak under ``min_peak_deg`` is no
+    climb and triggers nothing. Fails if the compass is silent."""
 
     READS = (PERCEPTS, STAIR_PITCH)
 
@@ -134,6 +137,7 @@ class WaitForPitch(_Wait):
         hold_s: float = 0.5,
         fraction: float = 0.7,
         timeout_s: float = 180.0,
+        min_peak_deg: float = 5.0,
     ) -> None:
         if mode not in ("level", "on_flight", "over_apex"):
             raise ValueError(f"mode must be 'level', 'on_flight' or 'over_apex', not {mode!r}")
@@ -142,17 +146,23 @@ class WaitForPitch(_Wait):
         self.level_deg = level_deg
         self.hold_s = hold_s
         self.fraction = fraction
+        self.min_peak_deg = min_peak_deg
         self.since: float | None = None
+        self.peak_deg: float | None = None
 
     def initialise(self) -> None:
         super().initialise()
         self.since = None
+        self.peak_deg = None
 
     def update(self) -> Status:
         p = self.percepts
         if p is not None and is_stale(p, COMPASS):
             return self.fail("compass silent")
         return super().update()
+
+    def extras(self) -> dict:
+        return {"peak_deg": self.peak_deg} if self.mode == "over_apex" else {}
 
     def reached(self, p) -> bool:
         pitch = p.pitch_deg
@@ -163,7 +173,8 @@ class WaitForPitch(_Wait):
         if self.mode == "on_flight":
             return pitch <= -self.fraction * self.read(STAIR_PITCH, 0.0)
         if self.mode == "over_apex":
-            return pitch <= self.fraction * self.read(STAIR_PITCH, 0.0)
+            self.peak_deg = pitch if self.peak_deg is None else max(self.peak_deg, pitch)
+            return self.peak_deg >= self.min_peak_deg and pitch <= self.fraction * self.peak_deg
         if abs(pitch) > self.level_deg:
             self.since = None
             return False

@@ -190,6 +190,7 @@ class Controller:
         self.running: _RunningBehaviour | None = None
         self.aux_commanded: dict[int, float] = {}  # aux k -> radians, last commanded
         self.teleop = STOP  # the operator's wrench while the IPD is idle
+        self._teleop_until = -math.inf  # the wrench lapses after this (profile.teleop_timeout_s)
         self.counters: Counter[str] = Counter()
         self.last_result: dict[str, Any] | None = None
         self._sequence = 0
@@ -254,6 +255,9 @@ class Controller:
                 return STOP
             return command.clamped()
         if lc.idle:
+            if self._t > self._teleop_until and not self.teleop.is_stop:
+                self._event("teleop_timeout", after_s=self.profile.teleop_timeout_s)
+                self.teleop = STOP
             return self.teleop
         return STOP
 
@@ -451,6 +455,7 @@ class Controller:
         if not self.lifecycle.idle:
             return f"not allowed in state {self.lifecycle.state}"
         m = request.message
+        self._teleop_until = self._t + self.profile.teleop_timeout_s
         self.teleop = ActuatorCommand(
             linear_x_pct=m.propulsive_linear_x
             if m.propulsive_linear_x is not None

@@ -378,6 +378,11 @@ class OcuApp(App[int]):
     @work(thread=True, exclusive=True, group="poll")
     def poll(self) -> None:
         telemetry = self.link.poll()
+        wrench = self.wrench
+        if wrench and any(wrench.values()):
+            # Keep the tele-operation wrench alive: the IPD lets it lapse after
+            # profile.teleop_timeout_s (1 s) without a fresh Set Wrench Effort.
+            self.link.perform("wrench", **wrench)
         self.call_from_thread(self.show, telemetry)
 
     def show(self, t: Telemetry) -> None:
@@ -405,6 +410,8 @@ class OcuApp(App[int]):
         self.query_one("#tree", Static).update(tree_text(t.tree, t.page_error))
 
     # -- commands -------------------------------------------------------------------------------------
+    wrench: dict[str, float] | None = None  # the last tele-operation wrench, resent on every poll
+
     def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
         """While a dialog is open only its own keys and emergency act (no ascend behind a question)."""
         return not (isinstance(self.screen, ModalScreen) and action not in ("emergency", "quit"))
@@ -452,4 +459,5 @@ class OcuApp(App[int]):
         self.push_screen(AuxScreen(), answered)
 
     def action_wrench(self, linear: int, turn: int) -> None:
-        self.send("wrench", {"linear": linear * WRENCH_STEP_PCT, "turn": turn * WRENCH_STEP_PCT})
+        self.wrench = {"linear": linear * WRENCH_STEP_PCT, "turn": turn * WRENCH_STEP_PCT}
+        self.send("wrench", self.wrench)

@@ -140,6 +140,10 @@ class PlatformProfile:
     ir_timeout_s: float = 0.25
     dwt_timeout_s: float = 0.25
     compass_timeout_s: float = 0.25
+    # Tele-operation watchdog: a Set Wrench Effort lapses this long after the last one, so an OCU
+    # that stops talking (link lost, client crashed) brings the robot to a stop. OCUs stream the
+    # wrench faster than this (`ipd send wrench --hold`, `ipd ocu` resend it every 0.5 s).
+    teleop_timeout_s: float = 1.0
 
     @property
     def critical_length_in(self) -> float:

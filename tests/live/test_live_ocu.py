@@ -89,9 +89,10 @@ def test_keys_send_the_commands_of_ipd_send():
     link = FakeLink()
     app = _drive(link, script)
     commands = [c for c, _ in link.performed]
-    assert sorted(commands) == sorted(
-        ["set-behavior", "standby", "resume", "reset", "clear-emergency", "wrench", "wrench"]
-    )
+    # a poll between "up" and "space" may resend the live wrench (the IPD's tele-op watchdog)
+    others = sorted(c for c in commands if c != "wrench")
+    assert others == sorted(["set-behavior", "standby", "resume", "reset", "clear-emergency"])
+    assert commands.count("wrench") >= 2
     ((_, ascend),) = [(c, p) for c, p in link.performed if c == "set-behavior"]
     assert ascend == {"behavior": 1, "stairs": Stairs(7, 11, 4, 90.0)}
     assert {"linear": 25.0, "turn": 0.0} in [p for c, p in link.performed if c == "wrench"]

@@ -185,6 +185,29 @@ def test_teleop_when_idle_and_stopped_by_standby():
     assert r.command == STOP
 
 
+def test_teleop_wrench_lapses_when_the_ocu_stops_sending():
+    """The tele-operation watchdog: an OCU that goes silent stops the robot (profile.teleop_timeout_s)."""
+    b = Bench()
+    b.tick()
+    b.tick(datagram(jc.RequestComponentControl(authority_code=6), to=PD, ack=0))
+    wrench = jc.SetWrenchEffort(presence_vector=1, propulsive_linear_x=40.0)
+    r = b.tick(datagram(wrench, to=PD))
+    assert r.command.linear_x_pct == pytest.approx(40.0, abs=0.01)
+    ticks = round(ANDROS.teleop_timeout_s / ANDROS.tick_s)
+    for _ in range(ticks - 1):
+        assert not b.tick().command.is_stop  # still inside the timeout
+    r = b.tick(datagram(wrench, to=PD))  # refreshed: alive for another timeout
+    for _ in range(ticks - 1):
+        assert not b.tick().command.is_stop
+    events = []
+    for _ in range(2):  # the boundary tick may go either way in floating point
+        r = b.tick()
+        events += r.record["events"]
+    assert r.command.is_stop
+    assert [e["event"] for e in events].count("teleop_timeout") == 1
+    assert b.tick().command.is_stop
+
+
 def test_emergency_stops_on_the_tick_that_applies_it():
     b = Bench()
     b.tick()

@@ -219,6 +219,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     s = sub.add_parser("wrench", help="Set Wrench Effort to the Primitive Driver (tele-operation)")
     s.add_argument("--linear", type=float, default=0.0, help="propulsive linear X, percent")
     s.add_argument("--turn", type=float, default=0.0, help="propulsive rotational Z, percent")
+    s.add_argument(
+        "--hold",
+        type=float,
+        default=0.0,
+        metavar="SECONDS",
+        help="keep the wrench alive this long (resent at 5 Hz), then send a stop; without it the IPD's "
+        "tele-operation watchdog lets the wrench lapse after 1 s (profile teleop_timeout_s)",
+    )
     for name, text in (
         ("query-aux", "Query Auxiliary Actuators"),
         ("query-pose", "Query Global Pose (to the Global Pose Sensor)"),
@@ -324,7 +332,19 @@ def _dispatch(ocu: OcuClient, jc: Any, args: argparse.Namespace) -> int:
         message = jc.SetWrenchEffort(
             presence_vector=0b100001, propulsive_linear_x=args.linear, propulsive_rotational_z=args.turn
         )
-        return _result(ocu.command(message, PD))
+        if args.hold < 0:
+            raise UsageError("--hold must not be negative")
+        result = ocu.command(message, PD)
+        deadline = time.monotonic() + args.hold
+        while args.hold and result.get("accepted") and time.monotonic() < deadline:
+            time.sleep(min(0.2, max(0.0, deadline - time.monotonic())))
+            result = ocu.command(message, PD)
+        if args.hold:
+            stop = jc.SetWrenchEffort(
+                presence_vector=0b100001, propulsive_linear_x=0.0, propulsive_rotational_z=0.0
+            )
+            ocu.command(stop, PD)
+        return _result(result)
     if c == "query-aux":
         return _answer(ocu.query(jc.QueryAuxiliaryActuators(), IPD, jc.ReportAuxiliaryActuators))
     if c == "query-pose":
