@@ -117,3 +117,63 @@ def test_stop_with_a_nosing_between_then_back_off_counts_right(seed):
     tr = generate(spec)
     events = count_trace(list(tr.front_adc), list(tr.rear_adc))
     assert sum(e.delta for e in events) == tr.count
+
+
+def _counts(distances: list[float]) -> list[float]:
+    from ipd.calibration import gp2d12_adc
+    from ipd.profile import ANDROS
+
+    return [round(gp2d12_adc(d, ANDROS.gp2d12)) for d in distances]
+
+
+def _level_descent(steps: int, ramp: int, lag: int = 3, tread: int = 30) -> tuple[list, list]:
+    """A beam carried above the flight (chassis level on its flippers): a plateau over each tread,
+    then the next tread a rise further, reached in ``ramp`` samples; the rear ``lag`` samples late."""
+    d, out = 6.0, []
+    for _ in range(steps):
+        out += [d] * tread
+        out += [d + 6.0 * (i + 1) / ramp for i in range(ramp)]
+        d += 6.0
+    out += [d] * tread
+    front = _counts(out)
+    return front[lag:], front[:-lag]
+
+
+def test_a_level_beam_counts_each_drop_off_once():
+    """Rule 5: no V, a staircase of jumps (thesis 2.3.1's end of world, at every nosing)."""
+    front, rear = _level_descent(3, ramp=1)
+    assert [e.delta for e in count_trace(front, rear)] == [1, 1, 1]
+
+
+def test_a_steep_ramp_counts_only_when_the_controller_says_it_is_moving():
+    """A tilted beam sweeps down the riser: a ramp, which from the signal alone could be a restart
+    after a stop on a V flank; the drive hint tells a tread from a stop."""
+    front, rear = _level_descent(3, ramp=6)
+    assert count_trace(front, rear) == []
+    c = StairCounter()
+    deltas = [c.update(f, r, drive_sign=1) for f, r in zip(front, rear, strict=True)]
+    assert [d for d in deltas if d] == [1, 1, 1]
+    c = StairCounter()
+    assert not any(c.update(f, r, drive_sign=0) for f, r in zip(front, rear, strict=True))
+
+
+def test_the_descent_envelope_is_counted_exactly():
+    """Rule 6 at work: while the chassis tips over the landing edge the rear beam's reading turns
+    (a sweep, not a nosing); a rear-first turn counts only once the front repeats it at the same
+    distance, so the sweep no longer takes a step off."""
+    from ipd.frames import SensorFrame
+    from ipd.perception import Perception
+
+    specs = envelope(20, seed=3, mode="descend")
+    ok = 0
+    for spec in specs:
+        tr = generate(spec)
+        p = Perception()
+        p.reset("descend")
+        count = 0
+        for t, f, r in zip(tr.t, tr.front_adc, tr.rear_adc, strict=True):
+            count = p.update(
+                SensorFrame(float(t), ir_front_adc=int(f), ir_rear_adc=int(r), ir_age_s=0.0)
+            ).step_count
+        ok += count == tr.count
+    assert ok >= 0.9 * len(specs)

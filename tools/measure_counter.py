@@ -1,7 +1,7 @@
 """Score the stair counter over generated traces of issue 3's envelope; prints one JSON object.
 
     .venv/bin/python tools/measure_counter.py [--n 300] [--seed 1] [--mode flight|ascend|descend]
-        [--sim 8] [--bench]
+        [--sim 8] [--campaign 200] [--bench]
 
 Per mode: the fraction of traces whose final count is exact, the fraction whose whole event
 sequence (signs, in order) is exact, and the detection delay in 20 Hz samples from the true
@@ -11,6 +11,10 @@ landing edge); the others through the bare counter. ``--sim K`` also runs K scri
 K descents per staircase of the simulated world (``ipd.hardware.sim``, flipper geometry) through
 ``Perception`` and scores the final count against the nosings the front beam passed; ``--bench``
 times ``Perception.update`` (the counter's cost inside the 20 Hz tick) in microseconds.
+``--campaign N`` runs the first N runs of the Monte Carlo campaign (``ipd.campaign``: the real
+behaviour trees in the simulator, random ascents and descents, 2-20 steps, rise 6-8.5, run 9-12,
+slips) and reports how often ``steps_counted == steps_true == steps`` and how often the run is a
+campaign success (that, and SUCCESS with no hazard).
 """
 
 from __future__ import annotations
@@ -90,9 +94,10 @@ def sim_score(k: int, seed: int) -> dict:
             ticks = run(robot, climber, 200.0, until=lambda tr, c=climber: c.phase == "done")
             perception = Perception(robot.profile)
             perception.reset(direction)  # type: ignore[arg-type]
-            count = 0
-            for tk in ticks:
-                count = perception.update(tk.frame).step_count
+            count, drive = 0, 0
+            for tk in ticks:  # the drive hint: the command in force while the frame was read
+                count = perception.update(tk.frame, drive_sign=drive).step_count
+                drive = (tk.command.linear_x_pct > 0) - (tk.command.linear_x_pct < 0)
             truth = ticks[-1].truth.ir_nosings_passed
             if count == truth:
                 exact += 1
@@ -107,6 +112,29 @@ def sim_score(k: int, seed: int) -> dict:
                     }
                 )
         out[direction] = {"runs": k, "count_exact": round(exact / k, 3), "misses": misses[:5]}
+    return out
+
+
+def campaign_score(n: int, seed: int) -> dict:
+    """The closed loop: the campaign's own runs (trees + simulator + the drive hint)."""
+    from ipd.campaign import draw_scenario, run_one
+
+    out: dict = {}
+    for i in range(n):
+        sc = draw_scenario(seed, i)
+        rec = run_one(sc)
+        d = out.setdefault(sc.direction, {"runs": 0, "count_exact": 0, "success": 0, "misses": []})
+        d["runs"] += 1
+        exact = rec.get("steps_counted") == rec.get("steps_true") == sc.steps
+        d["count_exact"] += exact
+        d["success"] += bool(rec["success"])
+        if not exact and len(d["misses"]) < 8:
+            d["misses"].append(
+                {"run": i, "counted": rec.get("steps_counted"), "truth": rec.get("steps_true")}
+            )
+    for d in out.values():
+        d["count_exact"] = round(d["count_exact"] / d["runs"], 3)
+        d["success"] = round(d["success"] / d["runs"], 3)
     return out
 
 
@@ -151,6 +179,7 @@ def main() -> None:
     ap.add_argument("--prominence", type=float, default=None, help="override prominence_counts")
     ap.add_argument("--sim", type=int, default=0, help="also K scripted climbs each way in the simulator")
     ap.add_argument("--bench", action="store_true", help="time the counter (us per update)")
+    ap.add_argument("--campaign", type=int, default=0, help="also the first N closed-loop campaign runs")
     args = ap.parse_args()
     tuning = ANDROS.stair_counter
     if args.prominence is not None:
@@ -163,6 +192,8 @@ def main() -> None:
         result[mode] = score(envelope(args.n, args.seed + i, mode), tuning)
     if args.sim:
         result["simulator"] = sim_score(args.sim, args.seed)
+    if args.campaign:
+        result["campaign"] = campaign_score(args.campaign, args.seed)
     if args.bench:
         result["bench"] = bench()
     print(json.dumps(result))

@@ -46,11 +46,26 @@ def scenarios(args: argparse.Namespace) -> list[Scenario]:
             if rng.random() < 0.25:
                 slips.append(f"yaw:{1 + int(rng.random() * steps)}:{round(rng.uniform(3, 15), 1)}")
             if rng.random() < 0.25:
-                at = 2 + int(rng.random() * (steps - 1)) if direction == "ascend" else 1 + int(rng.random() * (steps - 1))
+                at = (
+                    2 + int(rng.random() * (steps - 1))
+                    if direction == "ascend"
+                    else 1 + int(rng.random() * (steps - 1))
+                )
                 room = at - 1 if direction == "ascend" else steps - at
                 slips.append(f"back:{at}:{min(1 + int(rng.random() * 2), room)}")
         out.append(
-            Scenario(i, seed, direction, rise, run, steps, heading, offset, round((heading + off) % 360, 1), tuple(slips))
+            Scenario(
+                i,
+                seed,
+                direction,
+                rise,
+                run,
+                steps,
+                heading,
+                offset,
+                round((heading + off) % 360, 1),
+                tuple(slips),
+            )
         )
     return out
 
@@ -84,7 +99,11 @@ def main(argv: list[str] | None = None) -> int:
                 f.write(json.dumps(r, sort_keys=True) + "\n")
     ok = sum(r["success"] for r in records)
     by_dir = {
-        d: round(sum(r["success"] for r in records if r["direction"] == d) / max(1, sum(r["direction"] == d for r in records)), 4)
+        d: round(
+            sum(r["success"] for r in records if r["direction"] == d)
+            / max(1, sum(r["direction"] == d for r in records)),
+            4,
+        )
         for d in args.direction
     }
     summary = {

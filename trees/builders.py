@@ -135,21 +135,26 @@ def descend_protocol_1(profile: PlatformProfile = ANDROS, controller: str = "pre
     flippers hold the body up and its pitch says nothing (2 steps: ~4 deg); "on the floor" by the
     compass, nose down then level."""
     t = "D1"
-    catch = [_flip(t, "front", "down_to_catch", profile, controller)]
-    level_front = [_flip(t, "front", "parallel_to_ground_on_flight", profile, controller)]
+    catch = [
+        _flip(t, "front", "down_to_catch", profile, controller),
+        _flip(t, "rear", "rear_down_to_rotate", profile, controller),
+    ]
+    level = [
+        _flip(t, "front", "parallel_to_ground_on_flight", profile, controller),
+        _flip(t, "rear", "rear_clear_of_the_flight", profile, controller),
+    ]
     over = Drive(f"{t} over the edge", DESCEND_PCT, profile, distance_in=profile.ir_front_x_in + OVER_EDGE_IN)
-    nose_down = WaitForPitch(f"{t} nose down", "on_flight", profile, fraction=D1_NOSE_DOWN_FRACTION)
     return py_trees.composites.Sequence(
         "Descend protocol 1",
         memory=True,
         children=[
             IsProtocol(f"{t} protocol 1?", 1, profile),
             _drive_until(t, 1, "drive to the edge", EDGE_PCT, profile, [_edge(t, profile)]),
-            Stage(2, f"{t}.2 front tracks down to catch", catch),
+            Stage(2, f"{t}.2 front tracks down to catch, rear tracks down to rotate", catch),
             Stage(3, f"{t}.3 drive over the edge", [over], until=over),
             _drive_until(
                 t, 4, "front tracks parallel to the ground, onto the floor", DESCEND_PCT, profile,
-                [nose_down, _level(t, "floor", profile)], level_front, finish_actions=True,
+                [_level(t, "floor", profile)], level, finish_actions=True,
             ),
             _clear(t, 5, "drive away", DESCEND_PCT, profile),
             Stage(6, f"{t}.6 stop", [StopRobot(f"{t} stop", profile)]),
@@ -172,20 +177,30 @@ def descend_protocol_2(profile: PlatformProfile = ANDROS, controller: str = "pre
         f"{t}.3 until",
         [
             WaitForPitch(f"{t} on the flight", "on_flight", profile),
-            Drive(f"{t}.3 drive", DESCEND_PCT, profile,
-                  distance_in=profile.ir_front_x_in + profile.chassis_length_in / 2),
+            Drive(
+                f"{t}.3 drive",
+                DESCEND_PCT,
+                profile,
+                distance_in=profile.ir_front_x_in + profile.chassis_length_in / 2,
+            ),
         ],
     )
     # the count, or the floor if the counter fell behind: a stage must never wait for ever
     third_to_last = _any(
         f"{t}.4 until",
-        [WaitForSteps(f"{t} third to last step", from_end=2, profile=profile), _level(t, "floor early", profile)],
+        [
+            WaitForSteps(f"{t} third to last step", from_end=2, profile=profile),
+            _level(t, "floor early", profile),
+        ],
     )
     on_the_flight = [
         _flip(t, "rear", "rear_horizontal", profile, controller),
         _flip(t, "front", "parallel_with_stair_line", profile, controller),
     ]
-    front_level = [_flip(t, "front", "parallel_to_ground_on_flight", profile, controller)]
+    front_level = [
+        _flip(t, "front", "parallel_to_ground_on_flight", profile, controller),
+        _flip(t, "rear", "rear_clear_of_the_flight", profile, controller),
+    ]
     return py_trees.composites.Sequence(
         "Descend protocol 2",
         memory=True,
@@ -196,7 +211,7 @@ def descend_protocol_2(profile: PlatformProfile = ANDROS, controller: str = "pre
             Stage(3, f"{t}.3 forward until the main tracks are on the stairs", [on_flight], until=on_flight),
             _drive_until(
                 t, 4, "rear tracks horizontal, down to the third to last step", DESCEND_PCT, profile,
-                [third_to_last], on_the_flight,
+                [third_to_last], on_the_flight, finish_actions=True,
             ),
             _drive_until(
                 t, 5, "front tracks parallel to the ground, onto the floor", DESCEND_PCT, profile,

@@ -44,7 +44,7 @@ from ipd.authority import ComponentControl, ControlDecision
 from ipd.frames import STOP, ActuatorCommand, SensorFrame
 from ipd.lifecycle import Lifecycle
 from ipd.node import GLOBAL_POSE_SENSOR, IPD, PRIMITIVE_DRIVER, Node
-from ipd.perception import Perception
+from ipd.perception import Perception, drive_sign
 from ipd.profile import ANDROS, PlatformProfile
 from ipd.stair_geometry import StairParams
 from ipd.subscriptions import ServiceConnections
@@ -226,7 +226,7 @@ class Controller:
             else:
                 self._command(request)
 
-        self.percepts = percepts = self.perception.update(frame)
+        self.percepts = percepts = self.perception.update(frame, drive_sign(self._command_out))
         self._safety(frame, percepts)
         command = self._command_out = self._decide(percepts)
 

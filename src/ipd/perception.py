@@ -13,7 +13,7 @@ from typing import Literal
 from ipd.calibration import gp2d12_distance_in
 from ipd.end_of_world import EndOfWorld
 from ipd.filters import HeadingMedian
-from ipd.frames import SensorFrame
+from ipd.frames import ActuatorCommand, SensorFrame
 from ipd.profile import ANDROS, PlatformProfile
 from ipd.stair_counter import StairCounter
 
@@ -50,7 +50,7 @@ class Perception:
     def __init__(self, profile: PlatformProfile = ANDROS) -> None:
         self.profile = profile
         tuning = profile.stair_counter
-        self.counter = StairCounter(tuning)
+        self.counter = StairCounter(tuning, profile.gp2d12)
         self.eow = EndOfWorld(tuning.eow_jump_in, tuning.median_window)
         self.eow_rear = EndOfWorld(tuning.eow_jump_in, tuning.median_window)  # pairs the edge
         self.heading = HeadingMedian(profile.heading_median_window)
@@ -71,7 +71,10 @@ class Perception:
                 eow.disarm()
                 eow.detected = False
 
-    def update(self, frame: SensorFrame) -> Percepts:
+    def update(self, frame: SensorFrame, drive_sign: int | None = None) -> Percepts:
+        """One tick. ``drive_sign``: the sign of the drive last commanded (+1 forward, -1 back, 0
+        stopped), a hint the stair counter uses to tell a tread seen by a level beam from a stop
+        (docs/stair_counter.md, rule 5); ``None`` counts from the signal alone."""
         p = self.profile
         faults = [f for f in frame.faults if f.rpartition(":")[2] not in TRANSIENT_FAULTS]
         faults += _dwt_rails(frame, p)
@@ -91,7 +94,7 @@ class Perception:
                 ir_f = gp2d12_distance_in(fa, p.gp2d12)
             if ir_r is None and ra is not None:
                 ir_r = gp2d12_distance_in(ra, p.gp2d12)
-            event = self.counter.update(fa, ra)
+            event = self.counter.update(fa, ra, drive_sign)
             edge = self.eow.update(ir_f)
             edge_rear = self.eow_rear.update(ir_r)
             event = self._descent(event, edge, edge_rear)
@@ -147,6 +150,12 @@ class Perception:
             event += self.counter.edge("rear")
             self.counter.front.force_passed(forget=True)  # the front starts afresh on the flight
         return event
+
+
+def drive_sign(command: ActuatorCommand) -> int:
+    """+1 / -1 / 0: the sign of a command's drive, the hint :meth:`Perception.update` takes."""
+    x = command.linear_x_pct
+    return (x > 0) - (x < 0)
 
 
 def _dwt_rails(frame: SensorFrame, p: PlatformProfile) -> list[str]:

@@ -69,6 +69,10 @@ class StairCounterTuning:
     trend_accept_frac: float = 0.5  # at the wait's end, count only if it moved >= this x trend_counts
     # End of world (thesis 2.3.1): the level reading jumps by more than this (rise >= 6 in, issue 3).
     eow_jump_in: float = 2.5
+    # A level beam's drop-off (docs/stair_counter.md rule 5): a jump of >= this within 2 samples of a
+    # plateau of >= ``drop_steady_ticks`` steady samples (V flanks change <= ~1.4 in a sample).
+    drop_in: float = 3.0
+    drop_steady_ticks: int = 3
     eow_pair_ticks: int = 10  # unused: the landing edge is now paired per sensor (docs/stair_counter.md)
 
 
@@ -98,6 +102,9 @@ class FlipperPoses:
             "parallel_to_ground_on_flight": beta_deg,
             # on the flight: in line with the deck (lower would dig into the nosings behind)
             "rear_horizontal": 0.0,
+            # descending the last steps: tip raised by beta, clear of the nosings behind, so the rear
+            # comes onto the floor off its main track, not by its flipper tip sliding off nosing 1
+            "rear_clear_of_the_flight": beta_deg,
         }
         return table[name]
 

@@ -81,13 +81,14 @@ def run_behavior(
     max_skew = 0.0
     p = None
     timed_out = False
+    cmd = STOP  # the drive in force while the next frame is read: Perception's drive hint
     while not runner.finished:
         if k >= max_ticks:
             timed_out = True
             runner.halt()
             break
         frame = robot.read(t)
-        p = perception.update(frame)
+        p = perception.update(frame, drive_sign=(cmd.linear_x_pct > 0) - (cmd.linear_x_pct < 0))
         cmd = runner.tick(p)
         robot.write(cmd, t)
         if runner.stage >= 1:  # the skew the guard is there for: after the opening alignment

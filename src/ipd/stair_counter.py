@@ -16,7 +16,9 @@ count stops changing, it does not turn), single-sample spikes are removed by the
 learned from the accepted nosings (their level and swing) rejects turns far below the nosing
 level, the direction comes from which sensor turns first with a pairing state machine instead of
 a time window, and a trend test across the 1-inch pair tells a crossing from a reversal.
-See docs/stair_counter.md for the rules against the thesis and the figures.
+A beam off the stair line sees a nosing as a drop-off (rule 5), and a rear-first nosing counts
+only when the front repeats it at the same distance (rule 6). See docs/stair_counter.md for the
+rules against the thesis and the figures.
 """
 
 from __future__ import annotations
@@ -24,9 +26,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ipd.filters import FirstDifference, MedianFilter
-from ipd.profile import StairCounterTuning
+from ipd.profile import GP2D12Calibration, StairCounterTuning
 
 REVERSAL_WAIT_TICKS = 4  # how long a nosing may wait for the other sensor's trend (0.2 s)
+LAG_TICKS = 4  # commanded motion reaches the tracks up to 0.2 s late (thesis 2.2, 5 Hz link)
+DROP_RAMP_TICKS = 10  # rule 5 with the drive hint: a riser swept by a tilted beam, 0.5 s
+DROP_KINK = 4.0  # rule 5: the drop's rate is at least this many times the plateau's (a corner)
 
 
 class SecondDifference:
@@ -73,15 +78,28 @@ class NosingDetector:
     """
 
     __slots__ = (
+        "_cal",
+        "_d_prev",
         "_median",
+        "_plateau_age",
+        "_plateau_d",
+        "_plateau_moving",
+        "_plateau_slope",
+        "_run_d0",
         "_state",
+        "_steady",
+        "_y_prev",
         "base",
         "depth_frac",
+        "drop_in",
+        "drop_steady",
+        "dropped",
         "hi",
         "hi_tick",
         "level",
         "level_frac",
         "lo",
+        "peak",
         "prominence",
         "swing",
         "tick",
@@ -89,11 +107,21 @@ class NosingDetector:
     )
 
     def __init__(
-        self, prominence: float, median_window: int = 3, depth_frac: float = 0.0, level_frac: float = 0.6
+        self,
+        prominence: float,
+        median_window: int = 3,
+        depth_frac: float = 0.0,
+        level_frac: float = 0.6,
+        drop_in: float = 0.0,
+        drop_steady: int = 3,
+        calibration: GP2D12Calibration | None = None,
     ) -> None:
         self.prominence = prominence
         self.depth_frac = depth_frac
         self.level_frac = level_frac
+        self.drop_in = drop_in  # 0: the drop-off rule is off
+        self.drop_steady = drop_steady
+        self._cal = calibration or GP2D12Calibration()
         self._median = MedianFilter(median_window)
         self.reset()
 
@@ -104,20 +132,36 @@ class NosingDetector:
         self.hi_tick = 0
         self.tick = 0
         self.y = 0.0
+        self.peak = 0.0  # the count at the last nosing's maximum
+        self.dropped = False  # the last True of update was a drop-off (rule 5), not a V
         self.swing: float | None = None
         self.level: float | None = None
+        self._forget_plateau()
+
+    def _forget_plateau(self) -> None:
+        self._steady = 0  # consecutive steady filtered samples (a level beam over a tread, or a stop)
+        self._plateau_d: float | None = None  # the distance of the last plateau
+        self._plateau_age = 0  # samples since that plateau ended
+        self._y_prev: float | None = None
+        self._plateau_moving = False
+        self._plateau_slope = 0.0
+        self._run_d0 = self._d_prev = 0.0
 
     @property
     def state(self) -> str | None:
         return self._state
 
-    def update(self, count: float) -> bool:
+    def update(self, count: float, moving_ticks: int = 0) -> bool:
+        """One sample; ``moving_ticks``: how long the robot has been commanded to move (0: no hint)."""
         self.tick += 1
         y = self._median.update(count)
         if y is None:
             return False
         self.y = y
         p = self.prominence
+        self.dropped = self.drop_in > 0.0 and self._drop_off(y, moving_ticks)
+        if self.dropped:
+            return True
         if self._state is None:
             return self._start_up(y, p)
         if self._state == "rising":
@@ -147,6 +191,55 @@ class NosingDetector:
             self._state, self.lo, self.base = "falling", y, y
         return False
 
+    def _drop_off(self, y: float, moving_ticks: int) -> bool:
+        """Rule 5 (docs/stair_counter.md): a beam off the stair line sees a nosing as a drop-off.
+
+        Over a tread, the reading of a beam that does not ride the stair line (the chassis carried
+        level, or nearly, on its flippers) is steady; past the nosing it falls onto the riser and
+        the next tread, up to a rise further: the distance jumps (level beam) or ramps steeply (a
+        beam tilted by a few degrees sweeps down the riser at cot(tilt) times the travel). A rise
+        in distance of at least ``drop_in`` within ``window`` samples of the end of a plateau of at
+        least ``drop_steady`` steady samples is a nosing crossed, whatever the trigger's state.
+
+        Without a hint the window is 2 samples (a jump): on the flight's V the distance changes by
+        at most ~1.4 in a sample (10.4 in/s, a riser seen at beta = 26.6 deg, a 68 ms gap between
+        the sensor's updates), and a robot resuming after a stop must first accelerate. A steep
+        ramp needs more samples, and a plateau then falling is also what a stop on a V flank
+        followed by a restart looks like; the controller's hint tells them apart: a plateau while
+        the robot has been commanded to move for longer than the actuation lag is a tread, not a
+        stop, and the window widens to ``DROP_RAMP_TICKS``.
+        """
+        d = self._cal.scale * max(y, 1.0) ** self._cal.exponent
+        fired = False
+        if self._y_prev is not None:
+            # steady: within the noise in counts, and in inches (far away a count is 0.5 in)
+            if (
+                abs(y - self._y_prev) <= 0.5 * self.prominence
+                and abs(d - self._d_prev) <= 0.25 * self.drop_in
+            ):
+                if self._steady == 0:
+                    self._run_d0 = self._d_prev
+                self._steady += 1
+            else:
+                self._steady = 0
+            if self._plateau_d is not None:
+                self._plateau_age += 1
+            if self._steady >= self.drop_steady:
+                self._plateau_d, self._plateau_age = d, 0
+                self._plateau_slope = abs(d - self._run_d0) / self._steady
+                self._plateau_moving = moving_ticks >= self.drop_steady + LAG_TICKS
+            elif self._plateau_d is not None:
+                rise, age = d - self._plateau_d, self._plateau_age
+                window = DROP_RAMP_TICKS if self._plateau_moving else 2
+                if rise >= self.drop_in and rise >= DROP_KINK * self._plateau_slope * age:
+                    fired = True  # unambiguous even at start-up: a plateau, then >= drop_in
+                    self._state, self.lo, self.base = "falling", y, y
+                    self._plateau_d = None
+                elif age >= window:
+                    self._plateau_d = None
+        self._y_prev, self._d_prev = y, d
+        return fired
+
     def force_passed(self, forget: bool = False) -> None:
         """This sensor has just crossed a nosing found by other means (the landing edge). The
         landing reading does not seed the nosing level: a descent on lowered flippers may ride the
@@ -154,6 +247,8 @@ class NosingDetector:
         away at 4 in sensor height), so the level is learned from the flight's own nosings;
         ``forget`` drops what was learned before (turns of the reading on the landing)."""
         self._state, self.lo, self.base = "falling", self.y, self.y
+        self._plateau_d = None  # that crossing's jump is not another drop-off
+        self._steady = 0
         if forget:
             self.level = self.swing = None
 
@@ -163,7 +258,9 @@ class NosingDetector:
 
     def _turn_down(self, y: float) -> bool:
         hi, depth = self.hi, self.hi - self.base
+        self.peak = hi
         self._state, self.lo = "falling", y
+        self._plateau_d = None
         if (
             self.swing is not None
             and self.level is not None
@@ -201,19 +298,34 @@ class StairCounter:
     confirmation is the robot reversing, and is not counted.
     """
 
-    def __init__(self, tuning: StairCounterTuning | None = None) -> None:
+    def __init__(
+        self, tuning: StairCounterTuning | None = None, calibration: GP2D12Calibration | None = None
+    ) -> None:
         self.tuning = tuning or StairCounterTuning()
         t = self.tuning
-        self.front = NosingDetector(t.prominence_counts, t.median_window, t.depth_frac, t.level_frac)
-        self.rear = NosingDetector(t.prominence_counts, t.median_window, t.depth_frac, t.level_frac)
+        self.front, self.rear = (
+            NosingDetector(
+                t.prominence_counts,
+                t.median_window,
+                t.depth_frac,
+                t.level_frac,
+                t.drop_in,
+                t.drop_steady_ticks,
+                calibration,
+            )
+            for _ in range(2)
+        )
         self.d2_front = SecondDifference(t.median_window)
         self.d2_rear = SecondDifference(t.median_window)
         self.count = 0
         self.pending: str | None = None
         self.tick = 0
+        self.moving_ticks = 0  # ticks the robot has been commanded to move (the drive hint)
         self.rejected = 0  # nosings taken for reversals (diagnostics)
         self._other_at_peak = {"front": 0.0, "rear": 0.0}  # the other sensor's count at my peak
         self._held: tuple[str, int] | None = None  # a nosing waiting for the reversal test
+        self._rear_first: tuple[float | None] | None = None  # an unconfirmed rear-first nosing's peak
+        self._cal = calibration or GP2D12Calibration()
         self.fired = (False, False)  # which detectors turned down on the last update
 
     def reset(self) -> None:
@@ -223,31 +335,46 @@ class StairCounter:
         self.count = 0
         self.pending = None
         self.tick = 0
+        self.moving_ticks = 0
         self.rejected = 0
         self._held = None
+        self._rear_first = None
 
     def credit(self, delta: int) -> None:
         """Count a step found by other means as if both sensors had crossed it."""
         self.count += delta
         self.pending = None
+        self._rear_first = None
 
     def edge(self, sensor: str) -> int:
         """``sensor`` has crossed the landing edge (end of world, thesis 2.3.1): a nosing for the
         pairing like any other, so the front's edge counts +1 and the rear's confirms it."""
         (self.front if sensor == "front" else self.rear).force_passed(forget=True)
         self._held = None
+        self._rear_first = None
         return self._nosing(sensor)
 
-    def update(self, front_count: float | None, rear_count: float | None) -> int:
-        """Feed one 20 Hz sample of each sensor (``None``: no new sample); returns +1/-1/0."""
+    def update(
+        self, front_count: float | None, rear_count: float | None, drive_sign: int | None = None
+    ) -> int:
+        """Feed one 20 Hz sample of each sensor (``None``: no new sample); returns +1/-1/0.
+
+        ``drive_sign``: the sign of the drive the controller commands (+1, -1, 0), an optional hint;
+        ``None`` (a logged trace, ``ipd stairs``) counts from the signal alone."""
         self.tick += 1
+        if drive_sign is None:
+            self.moving_ticks = 0
+        elif drive_sign:
+            self.moving_ticks += 1
+        else:
+            self.moving_ticks = 0
         f = r = False
         if front_count is not None:
             self.d2_front.update(front_count)
-            f = self.front.update(front_count)
+            f = self.front.update(front_count, self.moving_ticks)
         if rear_count is not None:
             self.d2_rear.update(rear_count)
-            r = self.rear.update(rear_count)
+            r = self.rear.update(rear_count, self.moving_ticks)
         self.fired = (f, r)
         fr, rr = self.front, self.rear
         if fr.hi_tick == fr.tick:
@@ -262,6 +389,11 @@ class StairCounter:
             if f if sensor == "front" else r:
                 if self._held is not None:
                     delta += self._decide(fired=True)
+                if (fr if sensor == "front" else rr).dropped or self._rear_first is not None:
+                    # a drop-off (>= a rise: no reversal nor noise), or a rear-first nosing's
+                    # confirmation, judged by its distance in _nosing (rule 6)
+                    delta += self._nosing(sensor)
+                    continue
                 self._held = (sensor, self.tick)
                 delta += self._decide(fired=False)
         return delta
@@ -289,7 +421,28 @@ class StairCounter:
             return self._nosing(sensor)
         return 0
 
+    def _peak_in(self, sensor: str) -> float | None:
+        """The distance at which ``sensor``'s last nosing peaked (None for a drop-off)."""
+        det = self.front if sensor == "front" else self.rear
+        if det.dropped:
+            return None
+        return self._cal.scale * max(det.peak, 1.0) ** self._cal.exponent
+
     def _nosing(self, sensor: str) -> int:
+        """Rule 3 (pairing) and rule 6 (a rear-first nosing waits for the front's)."""
+        if self.pending is None and self._rear_first is not None:
+            (held,), self._rear_first = self._rear_first, None
+            if sensor == "rear":
+                return 0  # the rear went back over what it alone had seen: nothing happened
+            peak = self._peak_in("front")
+            if held is None or peak is None or abs(peak - held) <= max(1.0, 0.15 * held):
+                self.count -= 1  # the same nosing seen by the front: the robot moved back over it
+                return -1
+            # The front's nosing is not the rear's (another distance): the rear's turn was the
+            # beams sweeping as the chassis pitched; the front's nosing counts on its own.
+        if self.pending is None and sensor == "rear":
+            self._rear_first = (self._peak_in("rear"),)
+            return 0
         sign = 1 if sensor == "front" else -1
         if self.pending is None:
             self.pending = sensor

@@ -74,6 +74,18 @@ def test_wait_for_on_flight_is_nose_down_by_most_of_beta(board):
     assert board.tick(node, pitch_deg=-25.0) is Status.SUCCESS
 
 
+def test_over_the_apex_is_half_the_peak_pitch_so_a_short_flight_triggers_it_too(board):
+    board.set("stair/pitch_deg", 33.0)  # beta; a 2-step flight only pitches the body to ~17
+    node = board.bind(WaitForPitch("apex", "over_apex", fraction=0.5))
+    assert board.tick(node, t=0.0, pitch_deg=14.0) is Status.RUNNING  # still climbing
+    assert board.tick(node, t=0.1, pitch_deg=17.0) is Status.RUNNING  # the peak
+    assert board.tick(node, t=0.2, pitch_deg=10.0) is Status.RUNNING  # tipping, not yet half
+    assert board.tick(node, t=0.3, pitch_deg=8.0) is Status.SUCCESS
+    node.stop(Status.INVALID)  # a new wait forgets the old peak; level ground is no climb
+    assert board.tick(node, t=1.0, pitch_deg=2.0) is Status.RUNNING
+    assert board.tick(node, t=1.1, pitch_deg=0.0) is Status.RUNNING
+
+
 def test_wait_for_pitch_fails_without_the_compass(board):
     node = board.bind(WaitForPitch("level"))
     assert board.tick(node, pitch_deg=None) is Status.RUNNING

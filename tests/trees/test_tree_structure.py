@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import py_trees
 import pytest
-from conftest import make_percepts
 from ipd.trees.builders import Stage, ascend_tree, aux_actuator_tree, descend_tree
 from ipd.trees.runner import BehaviorRunner, walk
 from py_trees.common import ParallelPolicy, Status
+from tree_helpers import make_percepts
 
 from ipd.frames import ActuatorCommand
 from ipd.profile import ANDROS
@@ -61,7 +61,9 @@ def test_descend_protocol_2_waits_for_the_third_to_last_step():
     p2 = arbiter.children[1]
     s = {c.stage_number: c for c in p2.children if isinstance(c, Stage)}
     assert type(s[1].policy.children[0]).__name__ == "FindLandingEdge"
-    assert s[4].policy.children[0].from_end == 2
+    until = s[4].policy.children[-1]  # the third to last step, or the floor if the count lags
+    assert until.children[0].from_end == 2
+    assert until.children[1].mode == "level"
     assert {c.target for c in s[2].children} == {"down_to_catch", "rear_down_to_rotate"}
 
 
