@@ -22,7 +22,7 @@ from ipd.controller import Controller, Inbound
 from ipd.node import IPD
 from ipd.profile import ANDROS, PlatformProfile
 from ipd.runner import TickLoop
-from ipd.simulate import SETTLE_S, default_max_time_s
+from ipd.simulate import SETTLE_S, default_max_time_s, world_summary
 from ipd.stair_geometry import StairParams
 from ipd.trace import TraceWriter
 from jaus_codec import Address
@@ -183,21 +183,8 @@ def run_recorded(
         "protocol": getattr(last_runner, "protocol", None),
         "stage": getattr(last_runner, "stage", None),
         "stage_name": getattr(last_runner, "stage_name", None),
-        "stair_length_in": round(params.length_in, 3),
-        "pitch_deg": round(params.pitch_deg, 3),
-        "critical_length_in": round(profile.critical_length_in, 3),
-        "steps": params.steps,
+        **world_summary(params, profile, truth, max_skew),
         "steps_counted": result.get("steps"),
-        "steps_true": int(truth.nosings_passed),
-        "final_heading_error_deg": round(truth.skew_deg, 3),
-        "max_skew_deg": round(max_skew, 3),
-        "hazards": [{"kind": h.kind, "t": round(h.t, 3), "detail": h.detail} for h in truth.hazards],
-        "on_landing": truth.on_landing,
-        "on_floor": truth.on_floor,
-        "left_stairs": truth.left_stairs,
-        "final_pitch_deg": round(truth.pitch_deg, 3),
-        "front_flipper_deg": round(truth.front_flipper_deg, 3),
-        "rear_flipper_deg": round(truth.rear_flipper_deg, 3),
         "sim_time_s": round(loop.t, 3),
         "ticks": k,
         "trace": None if path is None else str(path),

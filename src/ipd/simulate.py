@@ -114,11 +114,21 @@ def run_behavior(
         "protocol": runner.protocol,
         "stage": runner.stage,
         "stage_name": runner.stage_name,
+        **world_summary(params, profile, truth, max_skew),
+        "steps_counted": None if p is None else int(p.step_count),
+        "sim_time_s": round(t, 3),
+        "ticks": k,
+    }
+
+
+def world_summary(params: StairParams, profile: PlatformProfile, truth: Any, max_skew: float) -> dict:
+    """The stairs and the simulator's ground truth at the end of a run: the part of the ``ipd sim``
+    summary that ``run_behavior`` and the recorded run (``ipd.recording``) share."""
+    return {
         "stair_length_in": round(params.length_in, 3),
         "pitch_deg": round(params.pitch_deg, 3),
         "critical_length_in": round(profile.critical_length_in, 3),
         "steps": params.steps,
-        "steps_counted": None if p is None else int(p.step_count),
         "steps_true": int(truth.nosings_passed),
         "final_heading_error_deg": round(truth.skew_deg, 3),
         "max_skew_deg": round(max_skew, 3),
@@ -129,8 +139,6 @@ def run_behavior(
         "final_pitch_deg": round(truth.pitch_deg, 3),
         "front_flipper_deg": round(truth.front_flipper_deg, 3),
         "rear_flipper_deg": round(truth.rear_flipper_deg, 3),
-        "sim_time_s": round(t, 3),
-        "ticks": k,
     }
 
 

@@ -87,7 +87,7 @@ def _from_live(address: str) -> str:
 
 
 def _bare(args: argparse.Namespace) -> str:
-    from ipd.cli.replay import parse_stairs
+    from ipd.cli import parse_stairs
     from ipd.dot import bare_rows, tree_dot
 
     params = parse_stairs(args.stairs)

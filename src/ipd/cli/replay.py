@@ -14,7 +14,7 @@ import sys
 from collections.abc import Callable, Iterator
 from typing import Any
 
-from ipd.cli import UsageError
+from ipd.cli import UsageError, parse_stairs
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -39,22 +39,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=None,
         help="progress bar on stderr (default: only when stderr is a terminal and not --json)",
     )
-
-
-def parse_stairs(text: str) -> Any:
-    """RISE,RUN,STEPS,HEADING (in, in, count, deg), as ``ipd run --stairs`` takes it."""
-    from ipd.stair_geometry import StairParams
-
-    parts = text.split(",")
-    if len(parts) != 4:
-        raise UsageError(f"--stairs wants RISE,RUN,STEPS,HEADING, got {text!r}")
-    try:
-        rise, run, steps, heading = float(parts[0]), float(parts[1]), int(parts[2]), float(parts[3])
-    except ValueError:
-        raise UsageError(f"--stairs wants numbers, got {text!r}") from None
-    if not (rise > 0 and run > 0 and steps >= 1):
-        raise UsageError(f"--stairs: rise and run must be > 0 and steps >= 1, got {text!r}")
-    return StairParams(rise, run, steps, heading % 360.0)
 
 
 @contextlib.contextmanager

@@ -18,7 +18,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from ipd.cli import UsageError
+from ipd.cli import UsageError, parse_stairs
 from ipd.config import ConfigError, ServiceConfig, load_config, parse_host_port
 
 DEFAULT_STAIRS = "7,11,12,0"
@@ -66,21 +66,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     http.add_argument("--no-http", action="store_true", help="serve no status page")
     p.add_argument("--max-ticks", type=int, default=None, help=argparse.SUPPRESS)
-
-
-def _stairs(text: str) -> Any:
-    from ipd.stair_geometry import StairParams
-
-    parts = text.split(",")
-    if len(parts) != 4:
-        raise UsageError(f"--stairs wants RISE,RUN,STEPS,HEADING, got {text!r}")
-    try:
-        rise, run, steps, heading = float(parts[0]), float(parts[1]), int(parts[2]), float(parts[3])
-    except ValueError:
-        raise UsageError(f"--stairs wants numbers, got {text!r}") from None
-    if not (rise > 0 and run > 0 and steps >= 1):
-        raise UsageError(f"--stairs: rise and run must be > 0 and steps >= 1, got {text!r}")
-    return StairParams(rise, run, steps, heading % 360.0)
 
 
 def _dropouts(specs: list[str]) -> list[Any]:
@@ -146,7 +131,7 @@ def run(args: argparse.Namespace) -> int:
     if config is None:
         from ipd.hardware.sim import SimulatedRobot
 
-        params = _stairs(args.stairs)
+        params = parse_stairs(args.stairs)
         direction = "ascend" if args.start == "bottom" else "descend"
         hardware: Any = SimulatedRobot(
             params, direction, profile, seed=args.seed, disturbances=_dropouts(args.dropout)
