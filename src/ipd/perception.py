@@ -64,6 +64,7 @@ class Perception:
         self.mode = mode
         self._base = self.counter.count
         self._rear_edge_due = False
+        self.counter.downhill = {"descend": 1, "ascend": -1}.get(mode or "")  # rule 8
         for eow in (self.eow, self.eow_rear):
             if mode == "descend":
                 eow.arm()

@@ -321,6 +321,10 @@ class StairCounter:
         self.pending: str | None = None
         self.tick = 0
         self.moving_ticks = 0  # ticks the robot has been commanded to move (the drive hint)
+        # Rule 8: +1 if moving forward is going down the stairs (a descent), -1 if backward is
+        # (an ascent), None if unknown (a logged trace); set by ``Perception.reset``.
+        self.downhill: int | None = None
+        self._uphill_ticks = 0  # ticks since the drive was last commanded uphill (with the hint)
         self.rejected = 0  # nosings taken for reversals (diagnostics)
         self._other_at_peak = {"front": 0.0, "rear": 0.0}  # the other sensor's count at my peak
         self._held: tuple[str, int] | None = None  # a nosing waiting for the reversal test
@@ -336,6 +340,7 @@ class StairCounter:
         self.pending = None
         self.tick = 0
         self.moving_ticks = 0
+        self._uphill_ticks = 0
         self.rejected = 0
         self._held = None
         self._rear_first = None
@@ -368,6 +373,7 @@ class StairCounter:
             self.moving_ticks += 1
         else:
             self.moving_ticks = 0
+        known = self._known_direction(drive_sign)
         f = r = False
         if front_count is not None:
             self.d2_front.update(front_count)
@@ -381,6 +387,8 @@ class StairCounter:
             self._other_at_peak["front"] = rr.y
         if rr.hi_tick == rr.tick:
             self._other_at_peak["rear"] = fr.y
+        if known:
+            return self._one_way(f, r, known)
         delta = 0
         if self._held is not None:
             delta += self._decide(fired=f or r)
@@ -396,6 +404,50 @@ class StairCounter:
                     continue
                 self._held = (sensor, self.tick)
                 delta += self._decide(fired=False)
+        return delta
+
+    def _known_direction(self, drive_sign: int | None) -> int:
+        """Rule 8: the one direction the robot can be moving in, or 0 if it could be either.
+
+        Gravity only pulls the robot down the stairs (a slip); only its tracks take it up. So while
+        the drive has not been commanded uphill for longer than the actuation lag, the robot is
+        going downhill or standing, whatever the readings do."""
+        if drive_sign is None or self.downhill is None:
+            self._uphill_ticks = 0
+            return 0
+        if drive_sign == -self.downhill:
+            self._uphill_ticks = 0
+        else:
+            self._uphill_ticks += 1
+        return self.downhill if self._uphill_ticks > LAG_TICKS else 0
+
+    def _one_way(self, f: bool, r: bool, direction: int) -> int:
+        """Rule 8's pairing when the robot can only be moving ``direction`` (+1 forward).
+
+        Every nosing is crossed that way, leading sensor first, so no turn is a reversal and the
+        trend test (rule 4) and the rear-first wait (rule 6) have nothing to tell apart. The leading
+        sensor's nosing counts (``direction``) and waits for the trailing sensor's to confirm it;
+        the leading sensor turning again before that is its beam sweeping back over the same nosing
+        as the chassis pitches (the tip over a nosing on the flippers), not a step back; the
+        trailing sensor's nosing with none pending is a crossing the leading one missed (its turn
+        lost in that sweep, or rejected by the gate), counted late rather than lost."""
+        lead, trail = ("front", "rear") if direction > 0 else ("rear", "front")
+        fired = {"front": f, "rear": r}
+        if self._held is not None:  # a nosing judged before the direction was known
+            fired[self._held[0]] = True
+            self._held = None
+        self._rear_first = None
+        delta = 0
+        for sensor in (lead, trail):
+            if not fired[sensor]:
+                continue
+            if sensor == lead:
+                if self.pending != lead:
+                    self.pending = lead
+                    delta += direction
+            elif self.pending == lead:
+                self.pending = None
+        self.count += delta
         return delta
 
     def _decide(self, fired: bool) -> int:

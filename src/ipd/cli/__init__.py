@@ -51,7 +51,11 @@ def _load(module: str):
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
-    parser = argparse.ArgumentParser(prog="ipd", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="ipd",
+        description="The Intelligent Primitive Driver: JAUS component 99, assisted stair climbing.",
+        epilog="'ipd VERB --help' lists a verb's options.",
+    )
     sub = parser.add_subparsers(dest="verb", metavar="VERB")
     chosen = argv[0] if argv else None
     for verb, (module, help_text) in VERBS.items():
