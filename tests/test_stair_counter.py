@@ -177,3 +177,25 @@ def test_the_descent_envelope_is_counted_exactly():
             ).step_count
         ok += count == tr.count
     assert ok >= 0.9 * len(specs)
+
+
+# Rule 8 (docs/stair_counter.md): on a descent, with the drive hint forward, the robot can only go
+# down the stairs, so a second turn of the front while both beams sweep together is not a step back.
+SWEEP_FRONT = [100] * 8 + [110, 120, 130, 140, 130, 120, 110, 115, 125, 135, 125, 115, 105] + [100] * 4
+SWEEP_REAR = [100] * 8 + [105, 110, 115, 120, 125, 130, 133, 136, 139, 140, 132, 124, 116] + [110] * 4
+
+
+def _sweep_count(drive_sign, downhill) -> tuple[int, list[int]]:
+    c = StairCounter()
+    c.downhill = downhill
+    events = [c.update(f, r, drive_sign) for f, r in zip(SWEEP_FRONT, SWEEP_REAR, strict=True)]
+    return c.count, [e for e in events if e]
+
+
+def test_descent_forward_sweep_counts_one_nosing_once():
+    assert _sweep_count(1, 1) == (1, [1])
+
+
+def test_uphill_drive_leaves_the_two_way_pairing():
+    # an ascent commanded up: either way is possible (a slip), so rule 8 stays off
+    assert _sweep_count(1, -1) == _sweep_count(None, None)

@@ -116,6 +116,9 @@ class FindLandingEdge(_Wait):
         return bool(p.end_of_world)
 
 
+PITCH_MODES = ("level", "on_flight", "over_apex", "nose_rising")
+
+
 class WaitForPitch(_Wait):
     """Wait until the chassis pitch (compass tilt, thesis 2.3.3) reaches a band that marks a place on
     the flight: ``level`` (|pitch| <= ``level_deg`` for ``hold_s``: on the landing or the floor) or
@@ -124,7 +127,10 @@ class WaitForPitch(_Wait):
     pitch seen since the wait began: the body is tipping onto the landing). The apex is relative to
     the peak, not to beta, because a short flight never pitches the body to beta (a 2-step flight
     under a 40 in chassis tops out near asin(2 rise / 40)); a peak under ``min_peak_deg`` is no
-    climb and triggers nothing. Fails if the compass is silent."""
+    climb and triggers nothing. ``nose_rising`` (descending): once the body has pitched nose down by
+    ``fraction`` x beta (on the stair line), the pitch has risen ``rise_deg`` above the lowest seen
+    since: something ahead (the floor, under front tracks in line with the stair line) is lifting
+    the nose, and the IR beams with it, off the stair line. Fails if the compass is silent."""
 
     READS = (PERCEPTS, STAIR_PITCH)
 
@@ -138,15 +144,17 @@ class WaitForPitch(_Wait):
         fraction: float = 0.7,
         timeout_s: float = 180.0,
         min_peak_deg: float = 5.0,
+        rise_deg: float = 2.0,
     ) -> None:
-        if mode not in ("level", "on_flight", "over_apex"):
-            raise ValueError(f"mode must be 'level', 'on_flight' or 'over_apex', not {mode!r}")
+        if mode not in PITCH_MODES:
+            raise ValueError(f"mode must be one of {', '.join(PITCH_MODES)}, not {mode!r}")
         super().__init__(name, profile, timeout_s)
         self.mode = mode
         self.level_deg = level_deg
         self.hold_s = hold_s
         self.fraction = fraction
         self.min_peak_deg = min_peak_deg
+        self.rise_deg = rise_deg
         self.since: float | None = None
         self.peak_deg: float | None = None
 
@@ -162,7 +170,9 @@ class WaitForPitch(_Wait):
         return super().update()
 
     def extras(self) -> dict:
-        return {"peak_deg": self.peak_deg} if self.mode == "over_apex" else {}
+        if self.mode == "over_apex":
+            return {"peak_deg": self.peak_deg}
+        return {"trough_deg": self.peak_deg} if self.mode == "nose_rising" else {}
 
     def reached(self, p) -> bool:
         pitch = p.pitch_deg
@@ -175,6 +185,10 @@ class WaitForPitch(_Wait):
         if self.mode == "over_apex":
             self.peak_deg = pitch if self.peak_deg is None else max(self.peak_deg, pitch)
             return self.peak_deg >= self.min_peak_deg and pitch <= self.fraction * self.peak_deg
+        if self.mode == "nose_rising":  # peak_deg holds the trough (the most nose-down) here
+            self.peak_deg = pitch if self.peak_deg is None else min(self.peak_deg, pitch)
+            on_line = self.peak_deg <= -self.fraction * self.read(STAIR_PITCH, 0.0)
+            return on_line and pitch >= self.peak_deg + self.rise_deg
         if abs(pitch) > self.level_deg:
             self.since = None
             return False

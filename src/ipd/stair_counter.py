@@ -17,7 +17,10 @@ learned from the accepted nosings (their level and swing) rejects turns far belo
 level, the direction comes from which sensor turns first with a pairing state machine instead of
 a time window, and a trend test across the 1-inch pair tells a crossing from a reversal.
 A beam off the stair line sees a nosing as a drop-off (rule 5), and a rear-first nosing counts
-only when the front repeats it at the same distance (rule 6). See docs/stair_counter.md for the
+only when the front repeats it at the same distance (rule 6). With the drive hint, on a descent
+driven forward the robot can only go down the stairs (gravity slips downhill only), so the pairing
+is one-way and a beam sweeping back over a nosing as the chassis tips is not a step back (rule 8).
+See docs/stair_counter.md for the
 rules against the thesis and the figures.
 """
 
@@ -31,6 +34,7 @@ from ipd.profile import GP2D12Calibration, StairCounterTuning
 REVERSAL_WAIT_TICKS = 4  # how long a nosing may wait for the other sensor's trend (0.2 s)
 LAG_TICKS = 4  # commanded motion reaches the tracks up to 0.2 s late (thesis 2.2, 5 Hz link)
 DROP_RAMP_TICKS = 10  # rule 5 with the drive hint: a riser swept by a tilted beam, 0.5 s
+SWEEP_TICKS = 2  # rule 8: peaks closer than this on both sensors are one sweep, not a crossing
 DROP_KINK = 4.0  # rule 5: the drop's rate is at least this many times the plateau's (a corner)
 
 
@@ -94,12 +98,14 @@ class NosingDetector:
         "drop_in",
         "drop_steady",
         "dropped",
+        "gated",
         "hi",
         "hi_tick",
         "level",
         "level_frac",
         "lo",
         "peak",
+        "peak_tick",
         "prominence",
         "swing",
         "tick",
@@ -133,7 +139,9 @@ class NosingDetector:
         self.tick = 0
         self.y = 0.0
         self.peak = 0.0  # the count at the last nosing's maximum
+        self.peak_tick = 0  # and its tick
         self.dropped = False  # the last True of update was a drop-off (rule 5), not a V
+        self.gated = False  # the last update turned down but the geometry gate (rule 2) rejected it
         self.swing: float | None = None
         self.level: float | None = None
         self._forget_plateau()
@@ -154,6 +162,7 @@ class NosingDetector:
     def update(self, count: float, moving_ticks: int = 0) -> bool:
         """One sample; ``moving_ticks``: how long the robot has been commanded to move (0: no hint)."""
         self.tick += 1
+        self.gated = False
         y = self._median.update(count)
         if y is None:
             return False
@@ -258,7 +267,7 @@ class NosingDetector:
 
     def _turn_down(self, y: float) -> bool:
         hi, depth = self.hi, self.hi - self.base
-        self.peak = hi
+        self.peak, self.peak_tick = hi, self.hi_tick
         self._state, self.lo = "falling", y
         self._plateau_d = None
         if (
@@ -266,6 +275,7 @@ class NosingDetector:
             and self.level is not None
             and (depth < self.depth_frac * self.swing or hi < self.level - self.level_frac * self.swing)
         ):
+            self.gated = True
             return False  # a turn of the reading, not a nosing: keep the base
         self.base = y
         self.swing = depth if self.swing is None else self.swing + 0.3 * (depth - self.swing)
@@ -329,6 +339,7 @@ class StairCounter:
         self._other_at_peak = {"front": 0.0, "rear": 0.0}  # the other sensor's count at my peak
         self._held: tuple[str, int] | None = None  # a nosing waiting for the reversal test
         self._rear_first: tuple[float | None] | None = None  # an unconfirmed rear-first nosing's peak
+        self._lead_gated: int | None = None  # rule 8: the peak tick of the lead's gated turn
         self._cal = calibration or GP2D12Calibration()
         self.fired = (False, False)  # which detectors turned down on the last update
 
@@ -344,6 +355,7 @@ class StairCounter:
         self.rejected = 0
         self._held = None
         self._rear_first = None
+        self._lead_gated = None
 
     def credit(self, delta: int) -> None:
         """Count a step found by other means as if both sensors had crossed it."""
@@ -357,6 +369,7 @@ class StairCounter:
         (self.front if sensor == "front" else self.rear).force_passed(forget=True)
         self._held = None
         self._rear_first = None
+        self._lead_gated = None
         return self._nosing(sensor)
 
     def update(
@@ -437,16 +450,26 @@ class StairCounter:
             fired[self._held[0]] = True
             self._held = None
         self._rear_first = None
+        gated = {"front": self.front.gated, "rear": self.rear.gated}
         delta = 0
+        lead_gated_before = self._lead_gated
         for sensor in (lead, trail):
-            if not fired[sensor]:
-                continue
             if sensor == lead:
-                if self.pending != lead:
+                lead_det, trail_det = (self.front, self.rear) if lead == "front" else (self.rear, self.front)
+                if fired[lead] and abs(lead_det.peak_tick - trail_det.peak_tick) < SWEEP_TICKS:
+                    pass  # both beams peaked together: the chassis pitching, not a translation
+                elif fired[lead] and self.pending != lead:
                     self.pending = lead
                     delta += direction
-            elif self.pending == lead:
-                self.pending = None
+                elif gated[lead] and self.pending is None:
+                    self._lead_gated = (self.front if lead == "front" else self.rear).peak_tick
+            elif fired[trail] or gated[trail]:
+                trail_peak = (self.front if trail == "front" else self.rear).peak_tick
+                if self.pending == lead:
+                    self.pending = None
+                elif lead_gated_before is not None and trail_peak >= lead_gated_before + SWEEP_TICKS:
+                    delta += direction
+                self._lead_gated = None
         self.count += delta
         return delta
 
