@@ -199,3 +199,37 @@ def test_descent_forward_sweep_counts_one_nosing_once():
 def test_uphill_drive_leaves_the_two_way_pairing():
     # an ascent commanded up: either way is possible (a slip), so rule 8 stays off
     assert _sweep_count(1, -1) == _sweep_count(None, None)
+
+
+def test_generated_touch_and_go_traces_count_exactly():
+    # Two generator traces the rules before rule 9 miscounted (docs/stair_counter.md): a front
+    # touch-and-go with a nosing between the sensors, and a slip back ending with the rear just past one.
+    common = dict(mode="ascend", steps=4, stops=2, speed_variation=0.3)
+    specs = [
+        TraceSpec(
+            rise_in=8.04,
+            run_in=11.75,
+            sensor_height_in=7.08,
+            speed_in_s=4.06,
+            stop_between=True,
+            reverse_between=True,
+            noise_sd_counts=0.62,
+            spike_prob=0.00056,
+            seed=268710266,
+            **common,
+        ),
+        TraceSpec(
+            rise_in=7.67,
+            run_in=10.27,
+            sensor_height_in=6.17,
+            speed_in_s=7.80,
+            slips=(2,),
+            noise_sd_counts=0.70,
+            spike_prob=0.0019,
+            seed=1466870536,
+            **common,
+        ),
+    ]
+    for spec in specs:
+        tr = generate(spec)
+        assert sum(e.delta for e in count_trace(list(tr.front_adc), list(tr.rear_adc))) == tr.count

@@ -188,7 +188,7 @@ def main() -> None:
         tuning = replace(tuning, prominence_counts=args.prominence)
     modes = args.mode or ["flight", "ascend", "descend"]
     result = {"prominence_counts": tuning.prominence_counts}
-    for i, mode in enumerate(modes):
+    for i, mode in enumerate(modes if args.n > 0 else []):  # --n 0: simulator/campaign only
         result[mode] = score(envelope(args.n, args.seed + i, mode), tuning)
     if args.sim:
         result["simulator"] = sim_score(args.sim, args.seed)

@@ -44,6 +44,16 @@ beam's lead) before the front tracks rise, so the body already rests on the lowe
 D1_NOSE_DOWN_FRACTION = 0.3
 """Descend protocol 1: nose down by this fraction of beta = tipped onto the flight (a short flight
 tips the body less than beta: 2 steps span landing edge to floor)."""
+ON_LINE_FRACTION = 0.85
+FLOOR_RISE_DEG = 2.0
+"""Descend protocol 2, stage 4's fallback when the count lags: once the body lies on the stair line
+(nose down by at least ``ON_LINE_FRACTION`` x beta), a rise of the pitch by ``FLOOR_RISE_DEG`` above
+its lowest is the tips of the front tracks, in line with the stair line, propping the nose on the
+floor. With a 16 in flipper and a 11-15 in step hypotenuse that happens when the front axle is
+1-5 in from the last nosing, i.e. before the front beam (6 in behind the axle) is over it; the
+nose then lifts the beams off the stair line and the last nosing is seen from 7-10 in instead of
+4 (campaign seed 1, 26 runs ended 3 short that way). 2 deg is 10 sd of the TCM2 tilt noise
+(``SimNoise.tilt_sd_deg``); the pitch on the stair line is steady (rigid body on the nosings)."""
 CLEAR_IN = 40.0
 """Drive this far past the level point: half the chassis plus a flipper plus 4 in, so the whole body,
 flipper tips included, is off the flight (on the landing or the floor)."""
@@ -185,11 +195,20 @@ def descend_protocol_2(profile: PlatformProfile = ANDROS, controller: str = "pre
             ),
         ],
     )
-    # the count, or the floor if the counter fell behind: a stage must never wait for ever
+    # the count; or, if the counter fell behind, the front tracks meeting the floor (in line with the
+    # stair line they reach it before the front beam is over the last nosing, and would lift the
+    # beams off the stair line: FLOOR_RISE_DEG); or the floor: a stage must never wait for ever
     third_to_last = _any(
         f"{t}.4 until",
         [
             WaitForSteps(f"{t} third to last step", from_end=2, profile=profile),
+            WaitForPitch(
+                f"{t} front tracks meet the floor",
+                "nose_rising",
+                profile,
+                fraction=ON_LINE_FRACTION,
+                rise_deg=FLOOR_RISE_DEG,
+            ),
             _level(t, "floor early", profile),
         ],
     )

@@ -34,6 +34,7 @@ from ipd.profile import GP2D12Calibration, StairCounterTuning
 REVERSAL_WAIT_TICKS = 4  # how long a nosing may wait for the other sensor's trend (0.2 s)
 LAG_TICKS = 4  # commanded motion reaches the tracks up to 0.2 s late (thesis 2.2, 5 Hz link)
 DROP_RAMP_TICKS = 10  # rule 5 with the drive hint: a riser swept by a tilted beam, 0.5 s
+TOUCH_TICKS = 20  # rule 9: a touched nosing is re-crossed within 1 s of the reversal or not at all
 SWEEP_TICKS = 2  # rule 8: peaks closer than this on both sensors are one sweep, not a crossing
 DROP_KINK = 4.0  # rule 5: the drop's rate is at least this many times the plateau's (a corner)
 
@@ -337,6 +338,9 @@ class StairCounter:
         self._uphill_ticks = 0  # ticks since the drive was last commanded uphill (with the hint)
         self.rejected = 0  # nosings taken for reversals (diagnostics)
         self._other_at_peak = {"front": 0.0, "rear": 0.0}  # the other sensor's count at my peak
+        # rule 9: how far the other sensor had fallen below its own maximum at my peak
+        self._other_dip_at_peak = {"front": 0.0, "rear": 0.0}
+        self._touch: tuple[str, int] | None = None  # rule 9: a sensor whose next turn is a re-crossing back
         self._held: tuple[str, int] | None = None  # a nosing waiting for the reversal test
         self._rear_first: tuple[float | None] | None = None  # an unconfirmed rear-first nosing's peak
         self._lead_gated: int | None = None  # rule 8: the peak tick of the lead's gated turn
@@ -356,6 +360,7 @@ class StairCounter:
         self._held = None
         self._rear_first = None
         self._lead_gated = None
+        self._touch = None
 
     def credit(self, delta: int) -> None:
         """Count a step found by other means as if both sensors had crossed it."""
@@ -368,6 +373,7 @@ class StairCounter:
         pairing like any other, so the front's edge counts +1 and the rear's confirms it."""
         (self.front if sensor == "front" else self.rear).force_passed(forget=True)
         self._held = None
+        self._touch = None
         self._rear_first = None
         self._lead_gated = None
         return self._nosing(sensor)
@@ -398,8 +404,10 @@ class StairCounter:
         fr, rr = self.front, self.rear
         if fr.hi_tick == fr.tick:
             self._other_at_peak["front"] = rr.y
+            self._other_dip_at_peak["front"] = rr.hi - rr.y if rr.state == "rising" else 0.0
         if rr.hi_tick == rr.tick:
             self._other_at_peak["rear"] = fr.y
+            self._other_dip_at_peak["rear"] = fr.hi - fr.y if fr.state == "rising" else 0.0
         if known:
             return self._one_way(f, r, known)
         delta = 0
@@ -410,10 +418,39 @@ class StairCounter:
             if f if sensor == "front" else r:
                 if self._held is not None:
                     delta += self._decide(fired=True)
-                if (fr if sensor == "front" else rr).dropped or self._rear_first is not None:
-                    # a drop-off (>= a rise: no reversal nor noise), or a rear-first nosing's
-                    # confirmation, judged by its distance in _nosing (rule 6)
-                    delta += self._nosing(sensor)
+                det = fr if sensor == "front" else rr
+                if det.dropped:
+                    delta += self._nosing(sensor)  # a drop-off (>= a rise: no reversal nor noise)
+                    continue
+                if self._touch is not None and self.tick - self._touch[1] > TOUCH_TICKS:
+                    self._touch = None
+                if self._touch is not None and self._touch[0] == sensor:
+                    self._touch = None  # rule 9: its re-crossing back over the nosing it touched
+                    self.rejected += 1
+                    continue
+                if self._rear_first is not None:
+                    # A rear-first nosing's confirmation, judged by its distance in _nosing (rule 6);
+                    # at the rear's distance it must also pass the trend test with the nosing
+                    # between the sensors (rule 9: else the front turned back short of it).
+                    if sensor == "front" and self._same_nosing():
+                        self._held = (sensor, self.tick)
+                        delta += self._decide(fired=False)
+                    else:
+                        delta += self._nosing(sensor)
+                    continue
+                other = "rear" if sensor == "front" else "front"
+                odet = rr if sensor == "front" else fr
+                if (
+                    self.pending is None
+                    and self._other_dip_at_peak[sensor] >= self.tuning.trend_counts
+                    and odet.y - self._other_at_peak[sensor] >= self.tuning.trend_counts
+                    and odet.state == "rising"
+                ):
+                    # rule 9: the other sensor had already passed a maximum (crossed a nosing it
+                    # has not confirmed) when this one peaked, and has come back towards it since:
+                    # both turned at once, so this turn is the robot going back
+                    self._touch = (other, self.tick)
+                    self.rejected += 1
                     continue
                 self._held = (sensor, self.tick)
                 delta += self._decide(fired=False)
@@ -481,7 +518,7 @@ class StairCounter:
         sensor, since = self._held
         other = self.rear if sensor == "front" else self.front
         moved = other.y - self._other_at_peak[sensor]
-        if self.pending is not None:
+        if self.pending is not None or self._rear_first is not None:
             moved = -moved  # a nosing between the sensors: the other moves away from it
         tau = self.tuning.trend_counts
         if moved <= -tau:
@@ -502,6 +539,13 @@ class StairCounter:
         if det.dropped:
             return None
         return self._cal.scale * max(det.peak, 1.0) ** self._cal.exponent
+
+    def _same_nosing(self) -> bool:
+        """Rule 6's test: the front's last nosing peaked at the held rear-first nosing's distance."""
+        assert self._rear_first is not None
+        (held,) = self._rear_first
+        peak = self._peak_in("front")
+        return held is None or peak is None or abs(peak - held) <= max(1.0, 0.15 * held)
 
     def _nosing(self, sensor: str) -> int:
         """Rule 3 (pairing) and rule 6 (a rear-first nosing waits for the front's)."""

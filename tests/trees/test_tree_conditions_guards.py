@@ -86,6 +86,18 @@ def test_over_the_apex_is_half_the_peak_pitch_so_a_short_flight_triggers_it_too(
     assert board.tick(node, t=1.1, pitch_deg=0.0) is Status.RUNNING
 
 
+def test_nose_rising_needs_the_stair_line_first_then_a_rise_off_its_lowest_pitch(board):
+    board.set("stair/pitch_deg", 30.0)
+    node = board.bind(WaitForPitch("floor", "nose_rising", fraction=0.85, rise_deg=2.0))
+    assert board.tick(node, t=0.0, pitch_deg=-14.0) is Status.RUNNING  # tipping onto the flight
+    assert board.tick(node, t=0.1, pitch_deg=-10.0) is Status.RUNNING  # a rise, but not on the line
+    assert board.tick(node, t=0.2, pitch_deg=-30.2) is Status.RUNNING  # on the stair line
+    assert board.tick(node, t=0.3, pitch_deg=-29.5) is Status.RUNNING  # noise-sized
+    assert board.tick(node, t=0.4, pitch_deg=-28.0) is Status.SUCCESS  # 2.2 deg off the lowest
+    node.stop(Status.INVALID)  # a new wait forgets the trough
+    assert board.tick(node, t=1.0, pitch_deg=-28.0) is Status.RUNNING
+
+
 def test_wait_for_pitch_fails_without_the_compass(board):
     node = board.bind(WaitForPitch("level"))
     assert board.tick(node, pitch_deg=None) is Status.RUNNING

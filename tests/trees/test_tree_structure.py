@@ -61,9 +61,9 @@ def test_descend_protocol_2_waits_for_the_third_to_last_step():
     p2 = arbiter.children[1]
     s = {c.stage_number: c for c in p2.children if isinstance(c, Stage)}
     assert type(s[1].policy.children[0]).__name__ == "FindLandingEdge"
-    until = s[4].policy.children[-1]  # the third to last step, or the floor if the count lags
-    assert until.children[0].from_end == 2
-    assert until.children[1].mode == "level"
+    until = s[4].policy.children[-1]  # the third to last step; if the count lags, the front tracks
+    assert until.children[0].from_end == 2  # meeting the floor, or at the latest the floor itself
+    assert [c.mode for c in until.children[1:]] == ["nose_rising", "level"]
     assert {c.target for c in s[2].children} == {"down_to_catch", "rear_down_to_rotate"}
 
 
