@@ -19,7 +19,9 @@ from __future__ import annotations
 
 from typing import Protocol
 
+from ipd.hardware.sentence import checksum, wrap
 from ipd.hardware.serial_port import NonBlockingPort
+
 from ipd.frames import STOP, ActuatorCommand
 
 BAUDRATE = 9600  # placeholder; the real rate belongs to the robot's controller
@@ -32,28 +34,16 @@ class FrameEncoder(Protocol):
     def encode(self, seq: int, command: ActuatorCommand) -> bytes: ...
 
 
-def _xor(body: bytes) -> int:
-    c = 0
-    for b in body:
-        c ^= b
-    return c
-
-
-def _wrap(body: str) -> bytes:
-    raw = body.encode("ascii")
-    return b"$" + raw + b"*" + f"{_xor(raw):02X}".encode("ascii") + b"\r\n"
-
-
 class PlaceholderEncoder:
     """The documented stand-in for the NDA stream (module docstring)."""
 
     def init_bytes(self) -> bytes:
-        return _wrap("ANDROS,INIT")
+        return wrap("ANDROS,INIT")
 
     def encode(self, seq: int, command: ActuatorCommand) -> bytes:
         c = command.clamped()
         pcts = (c.linear_x_pct, c.rotational_z_pct, c.front_track_pct, c.rear_track_pct)
-        return _wrap("ANDROS," + ",".join([str(seq & 0xFFFF), *(str(round(v)) for v in pcts)]))
+        return wrap("ANDROS," + ",".join([str(seq & 0xFFFF), *(str(round(v)) for v in pcts)]))
 
 
 def encode_init() -> bytes:
@@ -78,7 +68,7 @@ def decode_frame(line: bytes) -> tuple[int, ActuatorCommand] | None:
         raise LinkFrameError(f"not a frame: {line[:20]!r}")
     body, _, tail = line[1:].rpartition(b"*")
     try:
-        ok = len(tail) == 2 and int(tail, 16) == _xor(body)
+        ok = len(tail) == 2 and int(tail, 16) == checksum(body)
     except ValueError:
         ok = False
     if not ok:

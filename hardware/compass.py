@@ -15,6 +15,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 
+from ipd.hardware.sentence import checksum, wrap
 from ipd.hardware.serial_port import NonBlockingPort
 
 BAUDRATE = 38400
@@ -25,19 +26,6 @@ STOP_COMMAND = b"h\r\n"
 MAX_SENTENCE = 96  # longest sentence with every optional field is well under this
 
 
-def checksum(body: bytes) -> int:
-    """XOR of the bytes between ``$`` and ``*``."""
-    c = 0
-    for b in body:
-        c ^= b
-    return c
-
-
-def _wrap(body: str) -> bytes:
-    raw = body.encode("ascii")
-    return b"$" + raw + b"*" + f"{checksum(raw):02X}".encode("ascii") + b"\r\n"
-
-
 def format_standard(
     heading_deg: float, pitch_deg: float, roll_deg: float, temp_c: float | None = None
 ) -> bytes:
@@ -45,12 +33,12 @@ def format_standard(
     body = f"C{heading_deg % 360.0:.1f}P{pitch_deg:.1f}R{roll_deg:.1f}"
     if temp_c is not None:
         body += f"T{temp_c:.1f}"
-    return _wrap(body)
+    return wrap(body)
 
 
 def format_nmea(heading_deg: float) -> bytes:
     """One NMEA ``HCHDM`` (magnetic heading) sentence."""
-    return _wrap(f"HCHDM,{heading_deg % 360.0:.1f},M")
+    return wrap(f"HCHDM,{heading_deg % 360.0:.1f},M")
 
 
 @dataclass(frozen=True, slots=True)
