@@ -19,10 +19,9 @@ from __future__ import annotations
 
 from typing import Protocol
 
+from ipd.frames import STOP, ActuatorCommand
 from ipd.hardware.sentence import checksum, wrap
 from ipd.hardware.serial_port import NonBlockingPort
-
-from ipd.frames import STOP, ActuatorCommand
 
 BAUDRATE = 9600  # placeholder; the real rate belongs to the robot's controller
 MAX_RATE_HZ = 5.0  # thesis 2.1

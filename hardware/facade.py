@@ -11,12 +11,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from ipd.calibration import adc_to_volts, dwt_angle_deg, gp2d12_distance_in
+from ipd.frames import NEVER, ActuatorCommand, SensorFrame
 from ipd.hardware.andros_link import AndrosLink
 from ipd.hardware.compass import TCM2Compass
 from ipd.hardware.sensor_board import SensorBoard
-
-from ipd.calibration import adc_to_volts, dwt_angle_deg, gp2d12_distance_in
-from ipd.frames import NEVER, ActuatorCommand, SensorFrame
 from ipd.profile import ANDROS, PlatformProfile
 
 RECONNECT_S = 1.0  # how often a lost port is tried again

@@ -8,11 +8,11 @@ import tty
 
 import pytest
 
+from ipd.frames import ActuatorCommand
 from ipd.hardware.andros_link import AndrosLink, LinkDecoder, decode_frame, encode_control
 from ipd.hardware.compass import CompassDecoder, TCM2Compass, format_nmea, format_standard, parse_sentence
 from ipd.hardware.facade import SerialConfig, SerialHardware
 from ipd.hardware.sensor_board import BoardDecoder, SensorBoard, crc8, encode_frame
-from ipd.frames import ActuatorCommand
 
 
 @pytest.fixture

@@ -11,11 +11,10 @@ import sys
 import time
 from pathlib import Path
 
+from ipd.frames import ActuatorCommand
 from ipd.hardware.andros_link import encode_control, encode_init
 from ipd.hardware.compass import CompassDecoder
 from ipd.hardware.sensor_board import BoardDecoder
-
-from ipd.frames import ActuatorCommand
 
 ROOT = Path(__file__).resolve().parents[1]
 

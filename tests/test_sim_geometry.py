@@ -5,9 +5,9 @@ from __future__ import annotations
 import math
 
 import pytest
-from ipd.hardware.sim import SimNoise, SimulatedRobot
 
 from ipd.calibration import gp2d12_adc
+from ipd.hardware.sim import SimNoise, SimulatedRobot
 from ipd.profile import ANDROS
 from ipd.stair_geometry import StairParams
 

@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import math
 
+from ipd.frames import STOP, ActuatorCommand
 from ipd.hardware.sim import SimNoise, SimulatedRobot, YawSlip
 from ipd.hardware.sim.scripted import ScriptedClimber, run, servo_pct
-
-from ipd.frames import STOP, ActuatorCommand
 from ipd.profile import ANDROS
 from ipd.stair_geometry import StairParams
 

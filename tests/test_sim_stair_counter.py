@@ -9,9 +9,9 @@ xfail below and docs/simulator.md ("Known interactions with the stair counter").
 from __future__ import annotations
 
 import pytest
+
 from ipd.hardware.sim import LinearSlip, SimulatedRobot
 from ipd.hardware.sim.scripted import ScriptedClimber, run
-
 from ipd.perception import Perception
 from ipd.stair_geometry import StairParams
 

@@ -233,3 +233,37 @@ def test_generated_touch_and_go_traces_count_exactly():
     for spec in specs:
         tr = generate(spec)
         assert sum(e.delta for e in count_trace(list(tr.front_adc), list(tr.rear_adc))) == tr.count
+
+
+def _tilted_descent(steps: int, lag: int = 8) -> tuple[list, list]:
+    """Rule 5b: the chassis stood on its flipper tips (protocol 1, D1.3-D1.4) carries the beams
+    ~12.5 in above the last tread, tilted 11-21 deg: a plateau, then the riser swept at 0.5 in a
+    sample, slow enough that each sample passes the plateau's steadiness test."""
+    d, out = 12.5, []
+    for _ in range(steps):
+        out += [d] * 30
+        out += [d + 0.5 * (i + 1) for i in range(16)]
+        d += 8.0
+    out += [d] * 30
+    front = _counts(out)
+    return front[lag:], front[:-lag]
+
+
+@pytest.mark.parametrize("steps", [1, 2])
+def test_a_slow_ramp_driven_downhill_counts_one_step_per_riser(steps):
+    front, rear = _tilted_descent(steps)
+    c = StairCounter()
+    c.downhill = 1  # Perception.reset("descend")
+    deltas = [c.update(f, r, drive_sign=1) for f, r in zip(front, rear, strict=True)]
+    assert [d for d in deltas if d] == [1] * steps  # front and rear pair into one step each
+    assert c.pending is None
+
+
+def test_a_slow_ramp_is_not_a_nosing_without_the_downhill_drive():
+    """Without rule 8's one-way mode (an ascent's hint, a logged trace) the ramp stays ambiguous."""
+    front, rear = _tilted_descent(1)
+    assert count_trace(front, rear) == []
+    for downhill, drive in ((None, 1), (-1, 1), (1, 0)):
+        c = StairCounter()
+        c.downhill = downhill
+        assert not any(c.update(f, r, drive_sign=drive) for f, r in zip(front, rear, strict=True))

@@ -19,10 +19,9 @@ import platform
 import sys
 from dataclasses import replace
 
-from ipd.hardware.sim import SimulatedRobot
-
 import jaus_codec as jc
 from ipd.controller import Controller, Inbound
+from ipd.hardware.sim import SimulatedRobot
 from ipd.profile import ANDROS
 from ipd.runner import TickLoop
 from ipd.stair_geometry import StairParams

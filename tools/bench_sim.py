@@ -16,7 +16,6 @@ import time
 
 from ipd.hardware.sim import SimulatedRobot
 from ipd.hardware.sim.scripted import ScriptedClimber, run
-
 from ipd.stair_geometry import StairParams
 
 

@@ -14,12 +14,12 @@ import statistics
 import time
 
 import py_trees
-from ipd.trees.builders import ascend_tree
-from ipd.trees.runner import BehaviorRunner
 
 from ipd.profile import ANDROS
 from ipd.simulate import run_behavior
 from ipd.stair_geometry import StairParams
+from ipd.trees.builders import ascend_tree
+from ipd.trees.runner import BehaviorRunner
 
 PARAMS = StairParams(7.0, 11.0, 12, 0.0)
 

@@ -34,10 +34,9 @@ class Target:
     """The thing fuzzed: decode, then one ``Controller.step`` with the datagram in its inbox."""
 
     def __init__(self, fresh_every: int) -> None:
-        from ipd.hardware.sim import SimulatedRobot
-
         import jaus_codec as jc
         from ipd.controller import Controller, Inbound
+        from ipd.hardware.sim import SimulatedRobot
         from ipd.stair_geometry import StairParams
 
         self.jc, self.Controller, self.Inbound = jc, Controller, Inbound

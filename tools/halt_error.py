@@ -16,15 +16,15 @@ import random
 import statistics
 
 import py_trees
-from ipd.hardware.sim import SimulatedRobot
-from ipd.trees.actions import AlignPlatform, ComputeStairGeometry
-from ipd.trees.builders import aux_actuator_tree
-from ipd.trees.runner import BehaviorRunner
 
 from ipd.fuzzy import heading_error_deg
+from ipd.hardware.sim import SimulatedRobot
 from ipd.perception import Perception
 from ipd.profile import ANDROS
 from ipd.stair_geometry import StairParams
+from ipd.trees.actions import AlignPlatform, ComputeStairGeometry
+from ipd.trees.builders import aux_actuator_tree
+from ipd.trees.runner import BehaviorRunner
 
 FLAT = StairParams(7.0, 11.0, 3, 0.0)  # the robot stays far back on the floor
 

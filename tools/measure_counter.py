@@ -75,9 +75,9 @@ def score(specs: list[TraceSpec], tuning: StairCounterTuning) -> dict:
 def sim_score(k: int, seed: int) -> dict:
     """Final count of scripted climbs in the simulated world against its ground truth."""
     import numpy as np
+
     from ipd.hardware.sim import SimulatedRobot
     from ipd.hardware.sim.scripted import ScriptedClimber, run
-
     from ipd.perception import Perception
     from ipd.stair_geometry import StairParams
 

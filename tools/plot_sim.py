@@ -14,7 +14,6 @@ import json
 
 from ipd.hardware.sim import LinearSlip, SimulatedRobot
 from ipd.hardware.sim.scripted import ScriptedClimber
-
 from ipd.stair_geometry import StairParams
 
 

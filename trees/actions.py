@@ -8,6 +8,11 @@ from __future__ import annotations
 
 import math
 
+from py_trees.common import Status
+
+from ipd.fuzzy import heading_error_deg
+from ipd.profile import ANDROS, PlatformProfile
+from ipd.stair_geometry import StairParams, choose_protocol
 from ipd.trees.base import (
     CMD_DRIVE,
     CMD_FRONT,
@@ -28,11 +33,6 @@ from ipd.trees.base import (
     is_stale,
 )
 from ipd.trees.halting import heading_halt, track_halt
-from py_trees.common import Status
-
-from ipd.fuzzy import heading_error_deg
-from ipd.profile import ANDROS, PlatformProfile
-from ipd.stair_geometry import StairParams, choose_protocol
 
 DEFAULT_TIMEOUT_S = 60.0
 

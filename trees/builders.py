@@ -19,15 +19,15 @@ parameter 6): its actions (drive, flipper moves) and the wait that ends it (SPEC
 from __future__ import annotations
 
 import py_trees
-from ipd.trees.actions import AlignPlatform, ComputeStairGeometry, Drive, MoveFlipper, StopRobot
-from ipd.trees.conditions import FindLandingEdge, IsProtocol, WaitForPitch, WaitForSteps
-from ipd.trees.guards import SkewAlignmentGuard, StairCounterGuard
-from ipd.trees.halting import CONTROLLERS
 from py_trees.behaviour import Behaviour
 from py_trees.common import ParallelPolicy
 
 from ipd.profile import ANDROS, PlatformProfile
 from ipd.stair_geometry import StairParams
+from ipd.trees.actions import AlignPlatform, ComputeStairGeometry, Drive, MoveFlipper, StopRobot
+from ipd.trees.conditions import FindLandingEdge, IsProtocol, WaitForPitch, WaitForSteps
+from ipd.trees.guards import SkewAlignmentGuard, StairCounterGuard
+from ipd.trees.halting import CONTROLLERS
 
 ASCEND_PCT = 40.0
 """Drive speed on the flight, percent of propulsive linear X (engineering choice: 3.2 in/s)."""

@@ -5,6 +5,9 @@ Waits are RUNNING until their event, SUCCESS on it, FAILURE on a timeout (the ro
 
 from __future__ import annotations
 
+from py_trees.common import Status
+
+from ipd.profile import ANDROS, PlatformProfile
 from ipd.trees.base import (
     COMPASS,
     COUNTER_STEPS,
@@ -15,9 +18,6 @@ from ipd.trees.base import (
     IPDBehaviour,
     is_stale,
 )
-from py_trees.common import Status
-
-from ipd.profile import ANDROS, PlatformProfile
 
 
 class IsProtocol(IPDBehaviour):

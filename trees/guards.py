@@ -4,6 +4,10 @@ and FAILURE when the behaviour must end, which fails the parallel and so the beh
 
 from __future__ import annotations
 
+from py_trees.common import Status
+
+from ipd.fuzzy import SkewVerdict, heading_error_deg, skew_verdict
+from ipd.profile import ANDROS, PlatformProfile
 from ipd.trees.base import (
     CMD_SKEW_TURN,
     CMD_STOP,
@@ -17,10 +21,6 @@ from ipd.trees.base import (
     IPDBehaviour,
     is_stale,
 )
-from py_trees.common import Status
-
-from ipd.fuzzy import SkewVerdict, heading_error_deg, skew_verdict
-from ipd.profile import ANDROS, PlatformProfile
 
 
 class SkewAlignmentGuard(IPDBehaviour):

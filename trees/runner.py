@@ -21,6 +21,12 @@ import math
 import typing
 
 import py_trees
+from py_trees.behaviour import Behaviour
+from py_trees.blackboard import Blackboard
+from py_trees.common import Status
+
+from ipd.frames import STOP, ActuatorCommand
+from ipd.profile import ANDROS, PlatformProfile
 from ipd.trees.base import (
     CMD_DRIVE,
     CMD_FRONT,
@@ -34,12 +40,6 @@ from ipd.trees.base import (
     IPDBehaviour,
     blackboard_path,
 )
-from py_trees.behaviour import Behaviour
-from py_trees.blackboard import Blackboard
-from py_trees.common import Status
-
-from ipd.frames import STOP, ActuatorCommand
-from ipd.profile import ANDROS, PlatformProfile
 
 if typing.TYPE_CHECKING:
     from ipd.perception import Percepts

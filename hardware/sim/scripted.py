@@ -10,9 +10,8 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from ipd.hardware.sim.world import GroundTruth, SimulatedRobot
-
 from ipd.frames import STOP, ActuatorCommand, SensorFrame
+from ipd.hardware.sim.world import GroundTruth, SimulatedRobot
 
 
 def servo_pct(target_deg: float, angle_deg: float | None, gain: float = 6.0, deadband: float = 1.0) -> float:

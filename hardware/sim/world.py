@@ -15,12 +15,12 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from ipd.hardware.sim.body import BodyPose, StairTerrain
-from ipd.hardware.sim.link import ActuationLink
-from ipd.hardware.sim.noise import Disturbance, LinearSlip, SensorDropout, SimNoise, YawSlip
 
 from ipd.calibration import adc_to_volts, dwt_angle_deg, dwt_volts, gp2d12_distance_in, volts_to_adc
 from ipd.frames import NEVER, ActuatorCommand, SensorFrame
+from ipd.hardware.sim.body import BodyPose, StairTerrain
+from ipd.hardware.sim.link import ActuationLink
+from ipd.hardware.sim.noise import Disturbance, LinearSlip, SensorDropout, SimNoise, YawSlip
 from ipd.ir_model import GP2D12Model
 from ipd.profile import ANDROS, PlatformProfile
 from ipd.stair_geometry import Staircase, StairParams

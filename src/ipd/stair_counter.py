@@ -160,8 +160,10 @@ class NosingDetector:
     def state(self) -> str | None:
         return self._state
 
-    def update(self, count: float, moving_ticks: int = 0) -> bool:
-        """One sample; ``moving_ticks``: how long the robot has been commanded to move (0: no hint)."""
+    def update(self, count: float, moving_ticks: int = 0, downhill: bool = False) -> bool:
+        """One sample; ``moving_ticks``: how long the robot has been commanded to move (0: no hint);
+        ``downhill``: the drive hint says the robot is driven down the stairs (rule 8's one-way mode),
+        so a plateau then a ramp is a tread then its nosing (rule 5b)."""
         self.tick += 1
         self.gated = False
         y = self._median.update(count)
@@ -169,7 +171,7 @@ class NosingDetector:
             return False
         self.y = y
         p = self.prominence
-        self.dropped = self.drop_in > 0.0 and self._drop_off(y, moving_ticks)
+        self.dropped = self.drop_in > 0.0 and self._drop_off(y, moving_ticks, downhill)
         if self.dropped:
             return True
         if self._state is None:
@@ -201,7 +203,7 @@ class NosingDetector:
             self._state, self.lo, self.base = "falling", y, y
         return False
 
-    def _drop_off(self, y: float, moving_ticks: int) -> bool:
+    def _drop_off(self, y: float, moving_ticks: int, downhill: bool = False) -> bool:
         """Rule 5 (docs/stair_counter.md): a beam off the stair line sees a nosing as a drop-off.
 
         Over a tread, the reading of a beam that does not ride the stair line (the chassis carried
@@ -218,6 +220,13 @@ class NosingDetector:
         followed by a restart looks like; the controller's hint tells them apart: a plateau while
         the robot has been commanded to move for longer than the actuation lag is a tread, not a
         stop, and the window widens to ``DROP_RAMP_TICKS``.
+
+        Rule 5b: driven downhill (``downhill``), the plateau is the tread the beam has just seen, not
+        the last steady samples: a beam tilted 11-21 deg sweeps the riser at ~0.5 in a sample, which
+        passes the sample-to-sample steadiness test, so without this the ramp's own samples would
+        re-anchor the plateau part-way up and the rise from the tread never reach ``drop_in``. A
+        steady run more than the steadiness bound above the anchor while it is fresh is the ramp
+        going on, not a new tread.
         """
         d = self._cal.scale * max(y, 1.0) ** self._cal.exponent
         fired = False
@@ -234,7 +243,13 @@ class NosingDetector:
                 self._steady = 0
             if self._plateau_d is not None:
                 self._plateau_age += 1
-            if self._steady >= self.drop_steady:
+            ramping = (
+                downhill
+                and self._plateau_d is not None
+                and self._plateau_moving
+                and d - self._plateau_d > 0.25 * self.drop_in
+            )
+            if self._steady >= self.drop_steady and not ramping:
                 self._plateau_d, self._plateau_age = d, 0
                 self._plateau_slope = abs(d - self._run_d0) / self._steady
                 self._plateau_moving = moving_ticks >= self.drop_steady + LAG_TICKS
@@ -393,13 +408,14 @@ class StairCounter:
         else:
             self.moving_ticks = 0
         known = self._known_direction(drive_sign)
+        down = bool(known) and drive_sign == self.downhill  # rule 5b: driven down the stairs
         f = r = False
         if front_count is not None:
             self.d2_front.update(front_count)
-            f = self.front.update(front_count, self.moving_ticks)
+            f = self.front.update(front_count, self.moving_ticks, down)
         if rear_count is not None:
             self.d2_rear.update(rear_count)
-            r = self.rear.update(rear_count, self.moving_ticks)
+            r = self.rear.update(rear_count, self.moving_ticks, down)
         self.fired = (f, r)
         fr, rr = self.front, self.rear
         if fr.hi_tick == fr.tick:
@@ -493,7 +509,11 @@ class StairCounter:
         for sensor in (lead, trail):
             if sensor == lead:
                 lead_det, trail_det = (self.front, self.rear) if lead == "front" else (self.rear, self.front)
-                if fired[lead] and abs(lead_det.peak_tick - trail_det.peak_tick) < SWEEP_TICKS:
+                if (
+                    fired[lead]
+                    and not lead_det.dropped  # a drop-off (rule 5) has no peak to compare
+                    and abs(lead_det.peak_tick - trail_det.peak_tick) < SWEEP_TICKS
+                ):
                     pass  # both beams peaked together: the chassis pitching, not a translation
                 elif fired[lead] and self.pending != lead:
                     self.pending = lead

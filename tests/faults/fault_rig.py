@@ -22,16 +22,16 @@ from pathlib import Path
 from typing import Any
 
 import structlog
-from ipd.hardware.andros_link import LinkDecoder
-from ipd.hardware.compass import format_standard
-from ipd.hardware.facade import SerialConfig, SerialHardware
-from ipd.hardware.sensor_board import encode_frame
-from ipd.hardware.sim import SimulatedRobot
 
 import jaus_codec as jc
 from ipd.calibration import volts_to_adc
 from ipd.controller import Controller, Inbound
 from ipd.frames import STOP
+from ipd.hardware.andros_link import LinkDecoder
+from ipd.hardware.compass import format_standard
+from ipd.hardware.facade import SerialConfig, SerialHardware
+from ipd.hardware.sensor_board import encode_frame
+from ipd.hardware.sim import SimulatedRobot
 from ipd.profile import ANDROS
 from ipd.runner import TickLoop
 from ipd.service import configure_logging, log_event

@@ -14,10 +14,10 @@ import random
 from fault_rig import IPD, OCU_LOW, PEER_LOW, STAIRS, ClimbRig, Ocu, replies, set_behavior
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from ipd.hardware.sim import SimulatedRobot
 
 import jaus_codec as jc
 from ipd.controller import Controller, Inbound
+from ipd.hardware.sim import SimulatedRobot
 from ipd.profile import ANDROS
 
 

@@ -13,9 +13,9 @@ from dataclasses import replace
 
 import pytest
 from fault_rig import STAIRS, ClimbRig, SerialWorld, failure_events, is_stop
-from ipd.hardware.sim import SensorDropout, SimNoise, SimulatedRobot
 
 from ipd.frames import SensorFrame
+from ipd.hardware.sim import SensorDropout, SimNoise, SimulatedRobot
 from ipd.perception import DWT_RAIL_MARGIN_V, Perception
 from ipd.profile import ANDROS
 

@@ -7,11 +7,11 @@ import math
 from dataclasses import replace
 
 import pytest
-from ipd.hardware.sim import SimulatedRobot
 
 import jaus_codec as jc
 from ipd.controller import Controller, Inbound
 from ipd.frames import STOP
+from ipd.hardware.sim import SimulatedRobot
 from ipd.profile import ANDROS
 from ipd.stair_geometry import StairParams
 

@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import pytest
-from ipd.trees.actions import AlignPlatform, ComputeStairGeometry, Drive, MoveFlipper, StopRobot
 from py_trees.common import Status
 
 from ipd.profile import ANDROS
 from ipd.stair_geometry import StairParams
+from ipd.trees.actions import AlignPlatform, ComputeStairGeometry, Drive, MoveFlipper, StopRobot
 
 
 def test_compute_stair_geometry_writes_l_beta_and_protocol(board):

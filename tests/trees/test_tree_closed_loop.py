@@ -4,8 +4,8 @@ ground truth."""
 from __future__ import annotations
 
 import pytest
-from ipd.hardware.sim import LinearSlip, YawSlip
 
+from ipd.hardware.sim import LinearSlip, YawSlip
 from ipd.simulate import run_behavior
 from ipd.stair_geometry import StairParams
 

@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import pytest
+from py_trees.common import Status
+
 from ipd.trees.conditions import FindLandingEdge, IsProtocol, WaitForPitch, WaitForSteps
 from ipd.trees.guards import SkewAlignmentGuard, StairCounterGuard
-from py_trees.common import Status
 
 
 def test_is_protocol_follows_the_arbiter(board):

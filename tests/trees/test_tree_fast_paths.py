@@ -7,10 +7,10 @@ from __future__ import annotations
 
 import py_trees
 import pytest
-from ipd.trees.base import IPDBehaviour
 
 from ipd.recording import run_recorded
 from ipd.stair_geometry import StairParams
+from ipd.trees.base import IPDBehaviour
 
 
 def _trace(tmp_path, direction: str, name: str) -> bytes:

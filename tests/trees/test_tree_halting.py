@@ -6,9 +6,9 @@ import math
 from collections import deque
 
 import pytest
-from ipd.trees.halting import RateEstimator, heading_halt, make_halt, track_halt
 
 from ipd.profile import ANDROS
+from ipd.trees.halting import RateEstimator, heading_halt, make_halt, track_halt
 
 
 class LaggedAxis:

@@ -4,14 +4,14 @@ from __future__ import annotations
 
 import py_trees
 import pytest
-from ipd.trees.builders import Stage, ascend_tree, aux_actuator_tree, descend_tree
-from ipd.trees.runner import BehaviorRunner, walk
 from py_trees.common import ParallelPolicy, Status
 from tree_helpers import make_percepts
 
 from ipd.frames import ActuatorCommand
 from ipd.profile import ANDROS
 from ipd.stair_geometry import StairParams
+from ipd.trees.builders import Stage, ascend_tree, aux_actuator_tree, descend_tree
+from ipd.trees.runner import BehaviorRunner, walk
 
 SHORT = StairParams(7.0, 11.0, 3, 0.0)
 LONG = StairParams(7.0, 11.0, 12, 0.0)
