@@ -19,7 +19,8 @@ a time window, and a trend test across the 1-inch pair tells a crossing from a r
 A beam off the stair line sees a nosing as a drop-off (rule 5), and a rear-first nosing counts
 only when the front repeats it at the same distance (rule 6). With the drive hint, on a descent
 driven forward the robot can only go down the stairs (gravity slips downhill only), so the pairing
-is one-way and a beam sweeping back over a nosing as the chassis tips is not a step back (rule 8).
+is one-way and a beam sweeping back over a nosing as the chassis tips is not a step back (rule 8),
+and a plateau then a slow ramp (a tilted beam sweeping a riser) is a nosing crossed (rule 5b).
 See docs/stair_counter.md for the
 rules against the thesis and the figures.
 """
@@ -85,17 +86,20 @@ class NosingDetector:
     __slots__ = (
         "_cal",
         "_d_prev",
+        "_down",
         "_median",
         "_plateau_age",
         "_plateau_d",
         "_plateau_moving",
         "_plateau_slope",
+        "_recent",
         "_run_d0",
         "_state",
         "_steady",
         "_y_prev",
         "base",
         "depth_frac",
+        "drop_age",
         "drop_in",
         "drop_steady",
         "dropped",
@@ -135,6 +139,7 @@ class NosingDetector:
     def reset(self) -> None:
         self._median.reset()
         self._state: str | None = None
+        self._down = False  # rule 5b: the last update was driven downhill
         self.hi = self.lo = self.base = 0.0
         self.hi_tick = 0
         self.tick = 0
@@ -142,6 +147,7 @@ class NosingDetector:
         self.peak = 0.0  # the count at the last nosing's maximum
         self.peak_tick = 0  # and its tick
         self.dropped = False  # the last True of update was a drop-off (rule 5), not a V
+        self.drop_age = 0  # and how many samples before it the plateau ended (its ramp began)
         self.gated = False  # the last update turned down but the geometry gate (rule 2) rejected it
         self.swing: float | None = None
         self.level: float | None = None
@@ -155,6 +161,7 @@ class NosingDetector:
         self._plateau_moving = False
         self._plateau_slope = 0.0
         self._run_d0 = self._d_prev = 0.0
+        self._recent: list[float] = []  # rule 5b: the last drop_steady + 1 distances
 
     @property
     def state(self) -> str | None:
@@ -171,6 +178,7 @@ class NosingDetector:
             return False
         self.y = y
         p = self.prominence
+        self._down = downhill
         self.dropped = self.drop_in > 0.0 and self._drop_off(y, moving_ticks, downhill)
         if self.dropped:
             return True
@@ -224,9 +232,9 @@ class NosingDetector:
         Rule 5b: driven downhill (``downhill``), the plateau is the tread the beam has just seen, not
         the last steady samples: a beam tilted 11-21 deg sweeps the riser at ~0.5 in a sample, which
         passes the sample-to-sample steadiness test, so without this the ramp's own samples would
-        re-anchor the plateau part-way up and the rise from the tread never reach ``drop_in``. A
-        steady run more than the steadiness bound above the anchor while it is fresh is the ramp
-        going on, not a new tread.
+        re-anchor the plateau part-way up and the rise from the tread never reach ``drop_in``. So a
+        steady run is a plateau only if its last ``drop_steady`` + 1 samples also span no more than
+        the steadiness bound (0.75 in): a ramp's samples neither anchor a plateau nor end one.
         """
         d = self._cal.scale * max(y, 1.0) ** self._cal.exponent
         fired = False
@@ -243,13 +251,14 @@ class NosingDetector:
                 self._steady = 0
             if self._plateau_d is not None:
                 self._plateau_age += 1
-            ramping = (
-                downhill
-                and self._plateau_d is not None
-                and self._plateau_moving
-                and d - self._plateau_d > 0.25 * self.drop_in
+            self._recent = [*self._recent[-self.drop_steady :], d]
+            # rule 5b: driven downhill, only a flat run (span within the steadiness bound) is a tread
+            bound = 0.25 * self.drop_in
+            sloped = downhill and (
+                max(self._recent) - min(self._recent) > bound
+                or (self._plateau_d is not None and d - self._plateau_d > bound)  # the ramp goes on
             )
-            if self._steady >= self.drop_steady and not ramping:
+            if self._steady >= self.drop_steady and not sloped:
                 self._plateau_d, self._plateau_age = d, 0
                 self._plateau_slope = abs(d - self._run_d0) / self._steady
                 self._plateau_moving = moving_ticks >= self.drop_steady + LAG_TICKS
@@ -258,6 +267,7 @@ class NosingDetector:
                 window = DROP_RAMP_TICKS if self._plateau_moving else 2
                 if rise >= self.drop_in and rise >= DROP_KINK * self._plateau_slope * age:
                     fired = True  # unambiguous even at start-up: a plateau, then >= drop_in
+                    self.drop_age = age
                     self._state, self.lo, self.base = "falling", y, y
                     self._plateau_d = None
                 elif age >= window:
@@ -285,13 +295,16 @@ class NosingDetector:
         hi, depth = self.hi, self.hi - self.base
         self.peak, self.peak_tick = hi, self.hi_tick
         self._state, self.lo = "falling", y
-        self._plateau_d = None
+        plateau, self._plateau_d = self._plateau_d, None
         if (
             self.swing is not None
             and self.level is not None
             and (depth < self.depth_frac * self.swing or hi < self.level - self.level_frac * self.swing)
         ):
             self.gated = True
+            if self._down:
+                # rule 5b: not a nosing by the V, so the tread before it still stands for rule 5
+                self._plateau_d = plateau
             return False  # a turn of the reading, not a nosing: keep the base
         self.base = y
         self.swing = depth if self.swing is None else self.swing + 0.3 * (depth - self.swing)
@@ -359,6 +372,7 @@ class StairCounter:
         self._held: tuple[str, int] | None = None  # a nosing waiting for the reversal test
         self._rear_first: tuple[float | None] | None = None  # an unconfirmed rear-first nosing's peak
         self._lead_gated: int | None = None  # rule 8: the peak tick of the lead's gated turn
+        self._confirmed_tick = -(10**9)  # rule 5b: when the trailing sensor last closed a step
         self._cal = calibration or GP2D12Calibration()
         self.fired = (False, False)  # which detectors turned down on the last update
 
@@ -376,6 +390,7 @@ class StairCounter:
         self._rear_first = None
         self._lead_gated = None
         self._touch = None
+        self._confirmed_tick = -(10**9)
 
     def credit(self, delta: int) -> None:
         """Count a step found by other means as if both sensors had crossed it."""
@@ -515,6 +530,10 @@ class StairCounter:
                     and abs(lead_det.peak_tick - trail_det.peak_tick) < SWEEP_TICKS
                 ):
                     pass  # both beams peaked together: the chassis pitching, not a translation
+                elif (
+                    fired[lead] and lead_det.dropped and self.tick - lead_det.drop_age <= self._confirmed_tick
+                ):
+                    pass  # rule 5b: its ramp began before the trail closed the step: that nosing
                 elif fired[lead] and self.pending != lead:
                     self.pending = lead
                     delta += direction
@@ -524,8 +543,10 @@ class StairCounter:
                 trail_peak = (self.front if trail == "front" else self.rear).peak_tick
                 if self.pending == lead:
                     self.pending = None
+                    self._confirmed_tick = self.tick
                 elif lead_gated_before is not None and trail_peak >= lead_gated_before + SWEEP_TICKS:
                     delta += direction
+                    self._confirmed_tick = self.tick
                 self._lead_gated = None
         self.count += delta
         return delta
