@@ -41,3 +41,23 @@ def test_bad_file_one_line_exit_2(tmp_path):
     hdr = tmp_path / "h.csv"
     hdr.write_text("time,a\n1,2\n")
     assert ipd(str(hdr)).returncode == 2
+
+
+def test_spreadsheet_exports_with_a_bom_crlf_and_reordered_columns_count_the_same(tmp_path):
+    """A CSV saved by a spreadsheet: UTF-8 byte-order mark, CRLF line ends, columns in another order."""
+    trace = generate(TraceSpec(steps=5, seed=3))
+    plain = tmp_path / "plain.csv"
+    trace.write_csv(plain)
+    rows = plain.read_text().strip().splitlines()
+    header = rows[0].split(",")
+    i_t, i_f, i_r = header.index("t"), header.index("front_adc"), header.index("rear_adc")
+    lines = ["rear_adc,t,front_adc"] + [
+        ",".join((c[i_r], c[i_t], c[i_f])) for c in (r.split(",") for r in rows[1:])
+    ]
+    exported = tmp_path / "exported.csv"
+    exported.write_bytes(b"\xef\xbb\xbf" + "\r\n".join(lines).encode() + b"\r\n")
+    a, b = ipd(str(plain), "--json"), ipd(str(exported), "--json")
+    assert a.returncode == b.returncode == 0, b.stderr
+    assert (
+        json.loads(a.stdout.splitlines()[-1])["count"] == json.loads(b.stdout.splitlines()[-1])["count"] == 5
+    )

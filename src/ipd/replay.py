@@ -384,7 +384,7 @@ def sniff(path: str | os.PathLike[str]) -> str:
 
 
 def _raw_rows(path: Path, kind: str) -> Iterator[tuple[int, dict[str, Any]]]:
-    text = path.read_text(encoding="utf-8")
+    text = path.read_text(encoding="utf-8-sig")
     if kind == "jsonl":
         for number, line in enumerate(text.splitlines(), start=1):
             if not line.strip():

@@ -29,7 +29,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def read_trace(path: str) -> list[tuple[float, int, int]]:
     try:
-        fh = open(path, newline="")  # noqa: SIM115 - closed by the with below
+        fh = open(path, newline="", encoding="utf-8-sig")  # noqa: SIM115 - closed by the with below
     except OSError as exc:
         raise UsageError(f"{path}: {exc.strerror or exc}") from None
     rows: list[tuple[float, int, int]] = []
