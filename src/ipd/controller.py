@@ -202,6 +202,9 @@ class Controller:
         self._command_out = STOP
         self._controller_peers: dict[int, tuple[str, str]] = {}  # component -> (peer, framing)
         self._ended: tuple[Any, str, list[Any]] | None = None  # a tree halted this tick, as recorded
+        # The last behaviour's tree as it ended (kind, snapshot rows), kept until the next one starts,
+        # so a status page still shows which node finished or failed. Observed, never steers.
+        self.last_tree: tuple[str, list[dict[str, Any]]] | None = None
 
     # ------------------------------------------------------------------------------------ the tick
     @property
@@ -543,6 +546,7 @@ class Controller:
             self.perception = Perception(self.profile)
             self.perception.reset(mode)
         runner = BehaviorRunner(root, self.profile, self.namespace)
+        self.last_tree = None
         self.running = _RunningBehaviour(kind, runner, params, TreeRecorder(runner))
         self._last_steps, self._last_stage = None, None
         self._event("start", behaviour=kind, params=params)
@@ -554,6 +558,7 @@ class Controller:
         recorder = self.running.recorder
         if recorder is not None:  # the trace shows the tree as it ended (which node failed, ...)
             self._ended = (recorder, *recorder.observe())
+        self.last_tree = (self.running.kind, self.running.runner.snapshot())
         self.running.runner.halt()
         self._event("halted", behaviour=self.running.kind, leaving=leaving)
         self.running = None

@@ -87,8 +87,12 @@ class ServiceStatus:
         return running.runner if running is not None else None
 
     def tree_snapshot(self) -> list[dict[str, Any]]:
+        """The running tree; once it has ended, the tree as it ended, until the next one starts."""
         runner = self._runner()
-        return plain(runner.snapshot()) if runner is not None else []
+        if runner is not None:
+            return plain(runner.snapshot())
+        last = self.service.controller.last_tree
+        return plain(last[1]) if last is not None else []
 
     def status(self) -> dict[str, Any]:
         c = self.service.controller
@@ -130,7 +134,8 @@ class ServiceStatus:
                     "overruns": stats.overruns if stats else 0,
                     "late_ticks": stats.late_ticks if stats else 0,
                 },
-                "tree": runner.snapshot() if runner else [],
+                "tree": runner.snapshot() if runner else self.tree_snapshot(),
+                "tree_finished": runner is None and c.last_tree is not None,
             }
         )
 

@@ -260,3 +260,21 @@ def test_same_inputs_same_records():
         return out
 
     assert run() == run()
+
+
+def test_the_tree_as_it_ended_is_kept_for_the_status_page_until_the_next_behaviour():
+    b = Bench()
+    b.tick()
+    b.control()
+    b.tick(datagram(set_behavior(1, parameter_3=3)))
+    assert b.c.last_tree is None
+    for _ in range(3000):
+        b.tick()
+        if b.c.last_result is not None:
+            break
+    assert b.c.last_result["result"] == "SUCCESS" and b.c.running is None
+    kind, rows = b.c.last_tree
+    assert kind == "Behavior1" and rows[0]["parent"] is None
+    assert rows[0]["status"] == "SUCCESS"  # the statuses before the halt, not py_trees' INVALID after it
+    b.tick(datagram(set_behavior(1, parameter_3=3)))
+    assert b.c.last_tree is None  # a new behaviour: the live tree again
