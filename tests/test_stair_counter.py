@@ -267,3 +267,27 @@ def test_a_slow_ramp_is_not_a_nosing_without_the_downhill_drive():
         c = StairCounter()
         c.downhill = downhill
         assert not any(c.update(f, r, drive_sign=drive) for f, r in zip(front, rear, strict=True))
+
+
+# Rule 10 (docs/stair_counter.md): in rule 8's one-way mode a lead turn while the compass pitch
+# jumps is the chassis rotating (both beams sweep), not a crossing on its own; the trailing
+# sensor's turn after it, in drive order, still counts that nosing once.
+LEAD_TURN = [100] * 8 + [110, 120, 130, 140, 130, 120, 110, 100] + [100] * 12
+TRAIL_FLAT = [100] * len(LEAD_TURN)
+TRAIL_TURN = [100] * 14 + [110, 120, 130, 140, 130, 120, 110, 100] + [100] * 6
+
+
+def _pitched_count(rear: list[int], pitch: list[float]) -> int:
+    c = StairCounter()
+    c.downhill = 1  # Perception.reset("descend")
+    for f, r, p in zip(LEAD_TURN, rear, pitch, strict=True):
+        c.update(f, r, drive_sign=1, pitch_deg=p)
+    return c.count
+
+
+def test_a_lead_turn_while_the_pitch_jumps_is_a_sweep():
+    steady = [-20.0] * len(LEAD_TURN)
+    jump = [-20.0] * 10 + [-28.0] * (len(LEAD_TURN) - 10)  # 8 deg at the front's peak (tick 12)
+    assert _pitched_count(TRAIL_FLAT, steady) == 1
+    assert _pitched_count(TRAIL_FLAT, jump) == 0
+    assert _pitched_count(TRAIL_TURN, jump) == 1  # the trail's crossing after it counts it once

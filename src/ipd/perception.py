@@ -95,7 +95,7 @@ class Perception:
                 ir_f = gp2d12_distance_in(fa, p.gp2d12)
             if ir_r is None and ra is not None:
                 ir_r = gp2d12_distance_in(ra, p.gp2d12)
-            event = self.counter.update(fa, ra, drive_sign)
+            event = self.counter.update(fa, ra, drive_sign, frame.pitch_deg)
             edge = self.eow.update(ir_f)
             edge_rear = self.eow_rear.update(ir_r)
             event = self._descent(event, edge, edge_rear)

@@ -21,6 +21,7 @@ only when the front repeats it at the same distance (rule 6). With the drive hin
 driven forward the robot can only go down the stairs (gravity slips downhill only), so the pairing
 is one-way and a beam sweeping back over a nosing as the chassis tips is not a step back (rule 8),
 and a plateau then a slow ramp (a tilted beam sweeping a riser) is a nosing crossed (rule 5b).
+In that one-way mode a lead turn while the compass pitch jumps is a sweep (rule 10).
 See docs/stair_counter.md for the
 rules against the thesis and the figures.
 """
@@ -38,6 +39,8 @@ DROP_RAMP_TICKS = 10  # rule 5 with the drive hint: a riser swept by a tilted be
 TOUCH_TICKS = 20  # rule 9: a touched nosing is re-crossed within 1 s of the reversal or not at all
 SWEEP_TICKS = 2  # rule 8: peaks closer than this on both sensors are one sweep, not a crossing
 DROP_KINK = 4.0  # rule 5: the drop's rate is at least this many times the plateau's (a corner)
+PITCH_SWEEP_DEG = 4.0  # rule 10: the compass pitch moving more than this around a turn: a sweep
+PITCH_TICKS = 3  # rule 10: ... within this many ticks either side of the turn's peak
 
 
 class SecondDifference:
@@ -373,6 +376,7 @@ class StairCounter:
         self._rear_first: tuple[float | None] | None = None  # an unconfirmed rear-first nosing's peak
         self._lead_gated: int | None = None  # rule 8: the peak tick of the lead's gated turn
         self._confirmed_tick = -(10**9)  # rule 5b: when the trailing sensor last closed a step
+        self._pitch: list[tuple[int, float]] = []  # rule 10: (tick, compass pitch) of recent ticks
         self._cal = calibration or GP2D12Calibration()
         self.fired = (False, False)  # which detectors turned down on the last update
 
@@ -391,6 +395,7 @@ class StairCounter:
         self._lead_gated = None
         self._touch = None
         self._confirmed_tick = -(10**9)
+        self._pitch = []
 
     def credit(self, delta: int) -> None:
         """Count a step found by other means as if both sensors had crossed it."""
@@ -409,13 +414,21 @@ class StairCounter:
         return self._nosing(sensor)
 
     def update(
-        self, front_count: float | None, rear_count: float | None, drive_sign: int | None = None
+        self,
+        front_count: float | None,
+        rear_count: float | None,
+        drive_sign: int | None = None,
+        pitch_deg: float | None = None,
     ) -> int:
         """Feed one 20 Hz sample of each sensor (``None``: no new sample); returns +1/-1/0.
 
         ``drive_sign``: the sign of the drive the controller commands (+1, -1, 0), an optional hint;
         ``None`` (a logged trace, ``ipd stairs``) counts from the signal alone."""
         self.tick += 1
+        if pitch_deg is not None:
+            self._pitch.append((self.tick, pitch_deg))
+            if len(self._pitch) > 4 * PITCH_TICKS + 8:
+                del self._pitch[0]
         if drive_sign is None:
             self.moving_ticks = 0
         elif drive_sign:
@@ -534,6 +547,9 @@ class StairCounter:
                     fired[lead] and lead_det.dropped and self.tick - lead_det.drop_age <= self._confirmed_tick
                 ):
                     pass  # rule 5b: its ramp began before the trail closed the step: that nosing
+                elif fired[lead] and self._pitching(self._turn_tick(lead_det)):
+                    if self.pending is None:  # rule 10: swept by the chassis rotating
+                        self._lead_gated = self._turn_tick(lead_det)
                 elif fired[lead] and self.pending != lead:
                     self.pending = lead
                     delta += direction
@@ -550,6 +566,16 @@ class StairCounter:
                 self._lead_gated = None
         self.count += delta
         return delta
+
+    def _turn_tick(self, det: NosingDetector) -> int:
+        """The tick a detector's last nosing happened: its peak, or now for a drop-off."""
+        return self.tick if det.dropped else det.peak_tick
+
+    def _pitching(self, peak_tick: int) -> bool:
+        """Rule 10: the compass pitch moved more than ``PITCH_SWEEP_DEG`` within ``PITCH_TICKS`` of
+        ``peak_tick`` (up to now): both beams swept by the chassis rotating, not a translation."""
+        near = [p for t, p in self._pitch if peak_tick - PITCH_TICKS <= t <= peak_tick + PITCH_TICKS]
+        return len(near) >= 2 and max(near) - min(near) > PITCH_SWEEP_DEG
 
     def _decide(self, fired: bool) -> int:
         """Judge the held nosing on the other sensor's trend since its peak: clearly the way a
