@@ -48,6 +48,7 @@ from ipd.perception import Perception, drive_sign
 from ipd.profile import ANDROS, PlatformProfile
 from ipd.stair_geometry import StairParams
 from ipd.subscriptions import ServiceConnections
+from ipd.trace import command_to_json
 from jaus_codec import Address, DecodeError, Header
 
 ACK_NAK_REQUIRED, NAK, ACK = 1, 2, 3
@@ -146,15 +147,6 @@ def _percepts_json(p: Any) -> dict[str, Any] | None:
         "step_event": p.step_event,
         "end_of_world": p.end_of_world,
         "stale": list(p.stale),
-    }
-
-
-def _command_json(c: ActuatorCommand) -> dict[str, float]:
-    return {
-        "linear_x_pct": c.linear_x_pct,
-        "rotational_z_pct": c.rotational_z_pct,
-        "front_track_pct": c.front_track_pct,
-        "rear_track_pct": c.rear_track_pct,
     }
 
 
@@ -789,7 +781,7 @@ class Controller:
             recorder.announced = True
             record["tree_nodes"] = recorder.structure  # a new tree: its own trace line (ipd.trace)
         record["percepts"] = _percepts_json(percepts)
-        record["teleop"] = _command_json(self.teleop)
+        record["teleop"] = command_to_json(self.teleop)
         record["controllers"] = {
             key: str(ctl.controller) if ctl.controller else None for key, ctl in self._control_keys
         }
