@@ -11,7 +11,7 @@ ASCII so a log or a terminal shows it, checksummed like NMEA (XOR of the bytes b
     control: $ANDROS,<seq>,<linear_x>,<rotational_z>,<front_track>,<rear_track>*hh\\r\\n
 
 with ``seq`` 0..65535 wrapping and the four efforts as signed integer percent, -100..100, in the
-:class:`ipd.frames.ActuatorCommand` conventions. :class:`LinkDecoder` reads that stream back, so the
+:class:`ipd.core.frames.ActuatorCommand` conventions. :class:`LinkDecoder` reads that stream back, so the
 simulator can play the robot's end of the link.
 """
 
@@ -19,7 +19,7 @@ from __future__ import annotations
 
 from typing import Protocol
 
-from ipd.frames import STOP, ActuatorCommand
+from ipd.core.frames import STOP, ActuatorCommand
 from ipd.hardware.sentence import checksum, wrap
 from ipd.hardware.serial_port import NonBlockingPort
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Protocol, runtime_checkable
 
-from ipd.frames import ActuatorCommand, SensorFrame
+from ipd.core.frames import ActuatorCommand, SensorFrame
 
 
 @runtime_checkable

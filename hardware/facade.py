@@ -11,12 +11,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ipd.calibration import adc_to_volts, dwt_angle_deg, gp2d12_distance_in
-from ipd.frames import NEVER, ActuatorCommand, SensorFrame
+from ipd.core.calibration import adc_to_volts, dwt_angle_deg, gp2d12_distance_in
+from ipd.core.frames import NEVER, ActuatorCommand, SensorFrame
+from ipd.core.profile import ANDROS, PlatformProfile
 from ipd.hardware.andros_link import AndrosLink
 from ipd.hardware.compass import TCM2Compass
 from ipd.hardware.sensor_board import SensorBoard
-from ipd.profile import ANDROS, PlatformProfile
 
 RECONNECT_S = 1.0  # how often a lost port is tried again
 
@@ -32,7 +32,7 @@ class SerialConfig:
 
     @classmethod
     def from_dict(cls, d: dict, profiles: dict[str, PlatformProfile] | None = None) -> SerialConfig:
-        from ipd.profile import PROFILES
+        from ipd.core.profile import PROFILES
 
         table = profiles or PROFILES
         return cls(

@@ -4,7 +4,7 @@ import json
 import subprocess
 import sys
 
-from ipd.tracegen import TraceSpec, generate
+from ipd.hardware.sim.tracegen import TraceSpec, generate
 
 
 def ipd(*args):

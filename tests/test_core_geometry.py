@@ -6,9 +6,9 @@ import math
 
 import pytest
 
-from ipd.calibration import dwt_angle_deg, dwt_volts, gp2d12_adc, gp2d12_distance_in
-from ipd.profile import ANDROS
-from ipd.stair_geometry import Staircase, StairParams, choose_protocol
+from ipd.core.calibration import dwt_angle_deg, dwt_volts, gp2d12_adc, gp2d12_distance_in
+from ipd.core.profile import ANDROS
+from ipd.core.stair_geometry import Staircase, StairParams, choose_protocol
 
 
 def test_length_and_pitch_of_a_7_by_11_flight():

@@ -8,7 +8,7 @@ import tty
 
 import pytest
 
-from ipd.frames import ActuatorCommand
+from ipd.core.frames import ActuatorCommand
 from ipd.hardware.andros_link import AndrosLink, LinkDecoder, decode_frame, encode_control
 from ipd.hardware.compass import CompassDecoder, TCM2Compass, format_nmea, format_standard, parse_sentence
 from ipd.hardware.facade import SerialConfig, SerialHardware

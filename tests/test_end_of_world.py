@@ -1,9 +1,9 @@
 from __future__ import annotations
 
-from ipd.end_of_world import EndOfWorld
-from ipd.frames import SensorFrame
-from ipd.perception import Perception
-from ipd.tracegen import TraceSpec, generate
+from ipd.core.end_of_world import EndOfWorld
+from ipd.core.frames import SensorFrame
+from ipd.core.perception import Perception
+from ipd.hardware.sim.tracegen import TraceSpec, generate
 
 
 def test_jump_detected_once_and_latched():

@@ -4,9 +4,9 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from ipd.calibration import dwt_angle_deg, dwt_volts, gp2d12_adc, gp2d12_distance_in
-from ipd.filters import FirstDifference, HeadingMedian, MedianFilter
-from ipd.profile import DWTCalibration, GP2D12Calibration
+from ipd.core.calibration import dwt_angle_deg, dwt_volts, gp2d12_adc, gp2d12_distance_in
+from ipd.core.filters import FirstDifference, HeadingMedian, MedianFilter
+from ipd.core.profile import DWTCalibration, GP2D12Calibration
 
 
 def run(f, xs):

@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
+from ipd.core.stair_geometry import StairParams
 from ipd.hardware.base import Hardware
 from ipd.hardware.sim import LinearSlip, SensorDropout, SimulatedRobot, YawSlip
 from ipd.hardware.sim.scripted import ScriptedClimber, run
-from ipd.stair_geometry import StairParams
 
 FLIGHT = StairParams(7.0, 11.0, 6, heading_deg=270.0)
 

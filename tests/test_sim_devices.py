@@ -11,7 +11,7 @@ import sys
 import time
 from pathlib import Path
 
-from ipd.frames import ActuatorCommand
+from ipd.core.frames import ActuatorCommand
 from ipd.hardware.andros_link import encode_control, encode_init
 from ipd.hardware.compass import CompassDecoder
 from ipd.hardware.sensor_board import BoardDecoder

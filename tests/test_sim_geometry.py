@@ -6,10 +6,10 @@ import math
 
 import pytest
 
-from ipd.calibration import gp2d12_adc
+from ipd.core.calibration import gp2d12_adc
+from ipd.core.profile import ANDROS
+from ipd.core.stair_geometry import StairParams
 from ipd.hardware.sim import SimNoise, SimulatedRobot
-from ipd.profile import ANDROS
-from ipd.stair_geometry import StairParams
 
 FLIGHT = StairParams(7.0, 11.0, 12, heading_deg=45.0)
 BETA = math.atan2(7.0, 11.0)
@@ -86,7 +86,7 @@ def test_start_poses_and_heading():
 
 
 def test_heading_is_wrapped_and_skew_shortens_progress():
-    from ipd.frames import ActuatorCommand
+    from ipd.core.frames import ActuatorCommand
 
     straight = SimulatedRobot(FLIGHT, "ascend", noise=SimNoise.none(), start_offset_in=200.0)
     skewed = SimulatedRobot(

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import math
 
-from ipd.frames import STOP, ActuatorCommand
+from ipd.core.frames import STOP, ActuatorCommand
+from ipd.core.profile import ANDROS
+from ipd.core.stair_geometry import StairParams
 from ipd.hardware.sim import SimNoise, SimulatedRobot, YawSlip
 from ipd.hardware.sim.scripted import ScriptedClimber, run, servo_pct
-from ipd.profile import ANDROS
-from ipd.stair_geometry import StairParams
 
 FLIGHT = StairParams(7.0, 11.0, 12)
 HZ = ANDROS.tick_hz

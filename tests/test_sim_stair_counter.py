@@ -1,4 +1,4 @@
-"""The simulated IR trace of a climb through the sensor pipeline of issue 3 (``ipd.perception``).
+"""The simulated IR trace of a climb through the sensor pipeline of issue 3 (``ipd.core.perception``).
 
 The flight part is exact: every nosing the beams pass is counted, a slide back of two steps takes
 two off. The whole-run figure also takes in the apex, where the chassis rocks down onto the
@@ -10,10 +10,10 @@ from __future__ import annotations
 
 import pytest
 
+from ipd.core.perception import Perception
+from ipd.core.stair_geometry import StairParams
 from ipd.hardware.sim import LinearSlip, SimulatedRobot
 from ipd.hardware.sim.scripted import ScriptedClimber, run
-from ipd.perception import Perception
-from ipd.stair_geometry import StairParams
 
 TWELVE = StairParams(7.0, 11.0, 12, heading_deg=90.0)
 SETTLE_TICKS = 10  # the counter's detection delay is ~5 ticks (thesis 4.1.2); give it 0.5 s

@@ -2,9 +2,9 @@ from __future__ import annotations
 
 import pytest
 
-from ipd.profile import StairCounterTuning
-from ipd.stair_counter import SecondDifference, StairCounter, count_trace
-from ipd.tracegen import TraceSpec, envelope, generate
+from ipd.core.profile import StairCounterTuning
+from ipd.core.stair_counter import SecondDifference, StairCounter, count_trace
+from ipd.hardware.sim.tracegen import TraceSpec, envelope, generate
 
 
 def v_wave(n_steps: int, period: int = 30, lo: float = 60, hi: float = 160) -> list[float]:
@@ -120,8 +120,8 @@ def test_stop_with_a_nosing_between_then_back_off_counts_right(seed):
 
 
 def _counts(distances: list[float]) -> list[float]:
-    from ipd.calibration import gp2d12_adc
-    from ipd.profile import ANDROS
+    from ipd.core.calibration import gp2d12_adc
+    from ipd.core.profile import ANDROS
 
     return [round(gp2d12_adc(d, ANDROS.gp2d12)) for d in distances]
 
@@ -161,8 +161,8 @@ def test_the_descent_envelope_is_counted_exactly():
     """Rule 6 at work: while the chassis tips over the landing edge the rear beam's reading turns
     (a sweep, not a nosing); a rear-first turn counts only once the front repeats it at the same
     distance, so the sweep no longer takes a step off."""
-    from ipd.frames import SensorFrame
-    from ipd.perception import Perception
+    from ipd.core.frames import SensorFrame
+    from ipd.core.perception import Perception
 
     specs = envelope(20, seed=3, mode="descend")
     ok = 0

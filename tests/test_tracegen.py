@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from ipd.stair_geometry import Staircase
-from ipd.tracegen import TraceSpec, chassis_line, generate, random_spec
+from ipd.core.stair_geometry import Staircase
+from ipd.hardware.sim.tracegen import TraceSpec, chassis_line, generate, random_spec
 
 
 def test_seeded_and_deterministic():

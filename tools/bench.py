@@ -46,9 +46,9 @@ import bench_sim  # noqa: E402
 import bench_tree  # noqa: E402
 
 import jaus_codec as jc  # noqa: E402
-from ipd.controller import Controller, Inbound  # noqa: E402
-from ipd.profile import ANDROS  # noqa: E402
-from ipd.runner import TickLoop  # noqa: E402
+from ipd.core.profile import ANDROS  # noqa: E402
+from ipd.service.controller import Controller, Inbound  # noqa: E402
+from ipd.service.tickloop import TickLoop  # noqa: E402
 
 PACKAGES = ("ipd", "py_trees", "transitions", "numpy", "structlog", "pyserial", "aiohttp", "hypothesis")
 
@@ -133,8 +133,8 @@ def tick_compute(ticks: int) -> dict[str, Any]:
 
 
 async def _realtime(minutes: float, flood_rate: float, tmp: Path) -> dict[str, Any]:
-    from ipd.service import DatagramQueue, JausProtocol, configure_logging, log_event
-    from ipd.trace import TraceWriter
+    from ipd.service.server import DatagramQueue, JausProtocol, configure_logging, log_event
+    from ipd.service.trace import TraceWriter
 
     controller = Controller()
     work = Workload(controller)

@@ -1,6 +1,6 @@
 """Replay speed as a multiple of real time (issue 7 aims for >= 500x), and the trace's cost.
 
-Records a simulated ascent through the Controller (``ipd.recording``), then, best of ``--repeat``
+Records a simulated ascent through the Controller (``ipd.service.recording``), then, best of ``--repeat``
 runs: the Controller's own step alone (ticks/s), and replay with and without comparison. Each is
 timed on the wall clock and on this process's CPU time (``cpu``): the machine is shared, and the CPU
 figure is the one other engineers' jobs do not move. Also the trace's bytes a tick. Usage:
@@ -15,9 +15,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from ipd.recording import run_recorded
-from ipd.replay import Trace, controller_for, load_trace, replay_trace
-from ipd.stair_geometry import StairParams
+from ipd.core.stair_geometry import StairParams
+from ipd.observe.replay import Trace, controller_for, load_trace, replay_trace
+from ipd.service.recording import run_recorded
 
 
 def _steps_only(trace: Trace) -> tuple[float, float]:

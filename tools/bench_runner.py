@@ -1,7 +1,7 @@
 """Benchmark of the 20 Hz runner in real time: overruns, tick-duration and lateness percentiles.
 
 The whole controller (decode, lifecycle, perception, tree) runs on the simulated robot on the real
-deadline loop of ``ipd.runner.TickLoop`` for N minutes of wall time (speed 1: the service's real
+deadline loop of ``ipd.service.tickloop.TickLoop`` for N minutes of wall time (speed 1: the service's real
 timing). It is kept busy: whenever the IPD is idle, a fresh simulated world is placed for the next
 direction and a Set Behavior (alternating ascend and descend, 12 steps) arrives as a JAUS datagram,
 and a Query Component Status arrives every tick, so every tick decodes and answers a message.
@@ -20,11 +20,11 @@ import sys
 from dataclasses import replace
 
 import jaus_codec as jc
-from ipd.controller import Controller, Inbound
+from ipd.core.profile import ANDROS
+from ipd.core.stair_geometry import StairParams
 from ipd.hardware.sim import SimulatedRobot
-from ipd.profile import ANDROS
-from ipd.runner import TickLoop
-from ipd.stair_geometry import StairParams
+from ipd.service.controller import Controller, Inbound
+from ipd.service.tickloop import TickLoop
 
 OCU = jc.Address(2, 1, 40, 1)
 IPD = jc.Address(1, 1, 99, 1)

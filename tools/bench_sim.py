@@ -14,9 +14,9 @@ import argparse
 import json
 import time
 
+from ipd.core.stair_geometry import StairParams
 from ipd.hardware.sim import SimulatedRobot
 from ipd.hardware.sim.scripted import ScriptedClimber, run
-from ipd.stair_geometry import StairParams
 
 
 def main() -> int:

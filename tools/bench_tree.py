@@ -15,9 +15,9 @@ import time
 
 import py_trees
 
-from ipd.profile import ANDROS
-from ipd.simulate import run_behavior
-from ipd.stair_geometry import StairParams
+from ipd.core.profile import ANDROS
+from ipd.core.stair_geometry import StairParams
+from ipd.service.simulate import run_behavior
 from ipd.trees.builders import ascend_tree
 from ipd.trees.runner import BehaviorRunner
 

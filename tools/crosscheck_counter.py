@@ -1,6 +1,6 @@
 """Cross-check the stair counter on a second, deliberately minimal appendix-B generator.
 
-`ipd.tracegen` models transitions, stops and slips; this one does none of that and shares none of
+`ipd.hardware.sim.tracegen` models transitions, stops and slips; this one does none of that and shares none of
 its code, so a counter tuned to tracegen's quirks would show it here. The sensors ride on a chassis
 resting on the nosings (thesis appendix B: beams perpendicular to the stair line, 1 in apart),
 moving at a speed that wanders within +-30 %, sampled at 20 Hz; counts through the inverse GP2D12
@@ -16,10 +16,10 @@ import json
 import math
 import random
 
-from ipd.calibration import gp2d12_adc
-from ipd.profile import ANDROS
-from ipd.stair_counter import StairCounter
-from ipd.stair_geometry import Staircase
+from ipd.core.calibration import gp2d12_adc
+from ipd.core.profile import ANDROS
+from ipd.core.stair_counter import StairCounter
+from ipd.core.stair_geometry import Staircase
 
 
 def flight_trace(

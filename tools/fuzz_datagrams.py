@@ -35,9 +35,9 @@ class Target:
 
     def __init__(self, fresh_every: int) -> None:
         import jaus_codec as jc
-        from ipd.controller import Controller, Inbound
+        from ipd.core.stair_geometry import StairParams
         from ipd.hardware.sim import SimulatedRobot
-        from ipd.stair_geometry import StairParams
+        from ipd.service.controller import Controller, Inbound
 
         self.jc, self.Controller, self.Inbound = jc, Controller, Inbound
         self.frame = SimulatedRobot(StairParams(7, 11, 4, 0.0), "ascend", seed=0).read(0.0)  # every age 0
@@ -134,7 +134,7 @@ def run_atheris(runs: int, fresh: int) -> dict[str, Any]:
     import atheris
 
     with atheris.instrument_imports():
-        import ipd.controller  # noqa: F401
+        import ipd.service.controller  # noqa: F401
         import jaus_codec  # noqa: F401
     target = Target(fresh)
     corpus_dir = _corpus_dir()

@@ -17,11 +17,11 @@ import statistics
 
 import py_trees
 
-from ipd.fuzzy import heading_error_deg
+from ipd.core.fuzzy import heading_error_deg
+from ipd.core.perception import Perception
+from ipd.core.profile import ANDROS
+from ipd.core.stair_geometry import StairParams
 from ipd.hardware.sim import SimulatedRobot
-from ipd.perception import Perception
-from ipd.profile import ANDROS
-from ipd.stair_geometry import StairParams
 from ipd.trees.actions import AlignPlatform, ComputeStairGeometry
 from ipd.trees.builders import aux_actuator_tree
 from ipd.trees.runner import BehaviorRunner

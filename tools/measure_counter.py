@@ -6,12 +6,12 @@
 Per mode: the fraction of traces whose final count is exact, the fraction whose whole event
 sequence (signs, in order) is exact, and the detection delay in 20 Hz samples from the true
 crossing (the first sensor's beam over the nosing) to the counted event, for matched events.
-Descent runs go through ``ipd.perception.Perception`` in descend mode (end of world counts the
+Descent runs go through ``ipd.core.perception.Perception`` in descend mode (end of world counts the
 landing edge); the others through the bare counter. ``--sim K`` also runs K scripted ascents and
 K descents per staircase of the simulated world (``ipd.hardware.sim``, flipper geometry) through
 ``Perception`` and scores the final count against the nosings the front beam passed; ``--bench``
 times ``Perception.update`` (the counter's cost inside the 20 Hz tick) in microseconds.
-``--campaign N`` runs the first N runs of the Monte Carlo campaign (``ipd.campaign``: the real
+``--campaign N`` runs the first N runs of the Monte Carlo campaign (``ipd.lab.campaign``: the real
 behaviour trees in the simulator, random ascents and descents, 2-20 steps, rise 6-8.5, run 9-12,
 slips) and reports how often ``steps_counted == steps_true == steps`` and how often the run is a
 campaign success (that, and SUCCESS with no hazard).
@@ -23,15 +23,15 @@ import argparse
 import json
 import statistics
 
-from ipd.profile import ANDROS, StairCounterTuning
-from ipd.tracegen import TraceSpec, envelope, generate
+from ipd.core.profile import ANDROS, StairCounterTuning
+from ipd.hardware.sim.tracegen import TraceSpec, envelope, generate
 
 
 def detect(trace, tuning: StairCounterTuning) -> list[tuple[float, int]]:
     from dataclasses import replace
 
-    from ipd.frames import SensorFrame
-    from ipd.perception import Perception
+    from ipd.core.frames import SensorFrame
+    from ipd.core.perception import Perception
 
     profile = replace(ANDROS, stair_counter=tuning)
     p = Perception(profile)
@@ -76,10 +76,10 @@ def sim_score(k: int, seed: int) -> dict:
     """Final count of scripted climbs in the simulated world against its ground truth."""
     import numpy as np
 
+    from ipd.core.perception import Perception
+    from ipd.core.stair_geometry import StairParams
     from ipd.hardware.sim import SimulatedRobot
     from ipd.hardware.sim.scripted import ScriptedClimber, run
-    from ipd.perception import Perception
-    from ipd.stair_geometry import StairParams
 
     rng = np.random.default_rng(seed)
     out: dict = {}
@@ -117,7 +117,7 @@ def sim_score(k: int, seed: int) -> dict:
 
 def campaign_score(n: int, seed: int) -> dict:
     """The closed loop: the campaign's own runs (trees + simulator + the drive hint)."""
-    from ipd.campaign import draw_scenario, run_one
+    from ipd.lab.campaign import draw_scenario, run_one
 
     out: dict = {}
     for i in range(n):
@@ -142,9 +142,9 @@ def bench(n: int = 20000) -> dict:
     """Microseconds per ``Perception.update`` and per bare ``StairCounter.update`` over a trace."""
     import time
 
-    from ipd.frames import SensorFrame
-    from ipd.perception import Perception
-    from ipd.stair_counter import StairCounter
+    from ipd.core.frames import SensorFrame
+    from ipd.core.perception import Perception
+    from ipd.core.stair_counter import StairCounter
 
     tr = generate(TraceSpec(mode="flight", steps=12, speed_in_s=4.0, spike_prob=0.01, seed=1))
     rows = list(zip(tr.t.tolist(), tr.front_adc.tolist(), tr.rear_adc.tolist(), strict=True))

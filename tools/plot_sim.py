@@ -12,9 +12,9 @@ from __future__ import annotations
 import argparse
 import json
 
+from ipd.core.stair_geometry import StairParams
 from ipd.hardware.sim import LinearSlip, SimulatedRobot
 from ipd.hardware.sim.scripted import ScriptedClimber
-from ipd.stair_geometry import StairParams
 
 
 def main() -> int:

@@ -16,9 +16,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
 from ipd.cli.stairs import read_trace
-from ipd.frames import SensorFrame
-from ipd.perception import Perception
-from ipd.profile import ANDROS
+from ipd.core.frames import SensorFrame
+from ipd.core.perception import Perception
+from ipd.core.profile import ANDROS
 
 
 def plot(rows: list[tuple[float, int, int]], out: str) -> None:
@@ -60,7 +60,7 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=3)
     args = ap.parse_args()
     if args.generate:
-        from ipd.tracegen import TraceSpec, generate
+        from ipd.hardware.sim.tracegen import TraceSpec, generate
 
         tr = generate(TraceSpec(mode="flight", steps=10, speed_in_s=4.0, seed=args.seed))
         rows = [(float(a), int(b), int(c)) for a, b, c in zip(tr.t, tr.front_adc, tr.rear_adc, strict=True)]

@@ -1,11 +1,11 @@
-"""Robustness sweep of the stair behaviours (issue 5): ``ipd.simulate.run_behavior`` over a grid.
+"""Robustness sweep of the stair behaviours (issue 5): ``ipd.service.simulate.run_behavior`` over a grid.
 
 Grid: ascend/descend x steps 2-20 x rise {6, 7, 8.5} x run {9, 10.5, 12} x ``--seeds`` seeds; each
 run's start heading is off the stair heading by a seeded draw of up to +-``--heading-off`` deg
 (issue 8's range) and its stair heading is drawn too. ``--every K`` keeps every K-th grid point
 (a quick look); ``--slips`` adds issue 8's random yaw and back slips (rate 0.25 each).
 
-Success is issue 8's (``ipd.campaign.is_success``): SUCCESS, exact count, no hazard. Prints one JSON
+Success is issue 8's (``ipd.lab.campaign.is_success``): SUCCESS, exact count, no hazard. Prints one JSON
 object: runs, success rate, and per failure class the count and up to ``--examples`` reproduce
 commands (``ipd sim ... --json``).
 
@@ -23,7 +23,7 @@ import time
 from collections import defaultdict
 from concurrent.futures import ProcessPoolExecutor
 
-from ipd.campaign import Scenario, run_one
+from ipd.lab.campaign import Scenario, run_one
 
 RISES = (6.0, 7.0, 8.5)
 RUNS = (9.0, 10.5, 12.0)

@@ -10,9 +10,10 @@ import math
 
 from py_trees.common import Status
 
-from ipd.fuzzy import heading_error_deg
-from ipd.profile import ANDROS, PlatformProfile
-from ipd.stair_geometry import StairParams, choose_protocol
+from ipd.core.fuzzy import heading_error_deg
+from ipd.core.halting import heading_halt, track_halt
+from ipd.core.profile import ANDROS, PlatformProfile
+from ipd.core.stair_geometry import StairParams, choose_protocol
 from ipd.trees.base import (
     CMD_DRIVE,
     CMD_FRONT,
@@ -32,7 +33,6 @@ from ipd.trees.base import (
     IPDBehaviour,
     is_stale,
 )
-from ipd.trees.halting import heading_halt, track_halt
 
 DEFAULT_TIMEOUT_S = 60.0
 

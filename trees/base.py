@@ -22,10 +22,10 @@ import py_trees.logging as _pt_logging
 from py_trees.blackboard import Blackboard
 from py_trees.common import Access, Status
 
-from ipd.profile import ANDROS, PlatformProfile
+from ipd.core.profile import ANDROS, PlatformProfile
 
-if typing.TYPE_CHECKING:  # the Percepts type lives in ipd.perception
-    from ipd.perception import Percepts
+if typing.TYPE_CHECKING:  # the Percepts type lives in ipd.core.perception
+    from ipd.core.perception import Percepts
 
 DEFAULT_NAMESPACE = "ipd"
 
@@ -49,7 +49,7 @@ CMD_STOP = "cmd/stop"
 COMMAND_KEYS = (CMD_DRIVE, CMD_TURN, CMD_SKEW_TURN, CMD_FRONT, CMD_REAR, CMD_STOP)
 TRACK_KEYS = {"front": CMD_FRONT, "rear": CMD_REAR}
 
-# Names of the devices in Percepts.stale (ipd.perception).
+# Names of the devices in Percepts.stale (ipd.core.perception).
 COMPASS = "compass"
 DWT = "dwt"
 IR = "ir"

@@ -22,12 +22,12 @@ import py_trees
 from py_trees.behaviour import Behaviour
 from py_trees.common import ParallelPolicy
 
-from ipd.profile import ANDROS, PlatformProfile
-from ipd.stair_geometry import StairParams
+from ipd.core.halting import CONTROLLERS
+from ipd.core.profile import ANDROS, PlatformProfile
+from ipd.core.stair_geometry import StairParams
 from ipd.trees.actions import AlignPlatform, ComputeStairGeometry, Drive, MoveFlipper, StopRobot
 from ipd.trees.conditions import FindLandingEdge, IsProtocol, WaitForPitch, WaitForSteps
 from ipd.trees.guards import SkewAlignmentGuard, StairCounterGuard
-from ipd.trees.halting import CONTROLLERS
 
 ASCEND_PCT = 40.0
 """Drive speed on the flight, percent of propulsive linear X (engineering choice: 3.2 in/s)."""
@@ -360,7 +360,7 @@ def aux_actuator_tree(
     controller: str = "predictive",
 ) -> Behaviour:
     """Set Auxiliary Actuators (thesis 3.2.3, fig. 3-3): front track = aux 5, rear = aux 6, each to an
-    angle (degrees, flipper convention of ``ipd.profile``); succeeds when every given track is there."""
+    angle (degrees, flipper convention of ``ipd.core.profile``); succeeds when every given track is there."""
     _check(controller)
     children: list[Behaviour] = []
     if front_deg is not None:

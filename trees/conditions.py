@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from py_trees.common import Status
 
-from ipd.profile import ANDROS, PlatformProfile
+from ipd.core.profile import ANDROS, PlatformProfile
 from ipd.trees.base import (
     COMPASS,
     COUNTER_STEPS,

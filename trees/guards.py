@@ -6,8 +6,8 @@ from __future__ import annotations
 
 from py_trees.common import Status
 
-from ipd.fuzzy import SkewVerdict, heading_error_deg, skew_verdict
-from ipd.profile import ANDROS, PlatformProfile
+from ipd.core.fuzzy import SkewVerdict, heading_error_deg, skew_verdict
+from ipd.core.profile import ANDROS, PlatformProfile
 from ipd.trees.base import (
     CMD_SKEW_TURN,
     CMD_STOP,

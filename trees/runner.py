@@ -25,8 +25,8 @@ from py_trees.behaviour import Behaviour
 from py_trees.blackboard import Blackboard
 from py_trees.common import Status
 
-from ipd.frames import STOP, ActuatorCommand
-from ipd.profile import ANDROS, PlatformProfile
+from ipd.core.frames import STOP, ActuatorCommand
+from ipd.core.profile import ANDROS, PlatformProfile
 from ipd.trees.base import (
     CMD_DRIVE,
     CMD_FRONT,
@@ -42,7 +42,7 @@ from ipd.trees.base import (
 )
 
 if typing.TYPE_CHECKING:
-    from ipd.perception import Percepts
+    from ipd.core.perception import Percepts
 
 _OPENING_STAGE = 0
 STATUS_CHAR = {Status.SUCCESS: "S", Status.FAILURE: "F", Status.RUNNING: "R", Status.INVALID: "-"}

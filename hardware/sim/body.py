@@ -22,8 +22,8 @@ from __future__ import annotations
 import math
 from bisect import bisect_left, bisect_right
 
-from ipd.profile import PlatformProfile
-from ipd.stair_geometry import Staircase
+from ipd.core.profile import PlatformProfile
+from ipd.core.stair_geometry import Staircase
 
 _MAX_PITCH = math.radians(80.0)
 _NEG_INF = -math.inf

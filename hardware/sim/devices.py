@@ -16,8 +16,8 @@ import time
 import tty
 from dataclasses import dataclass, field
 
-from ipd.calibration import volts_to_adc
-from ipd.frames import SensorFrame
+from ipd.core.calibration import volts_to_adc
+from ipd.core.frames import SensorFrame
 from ipd.hardware.andros_link import LinkDecoder
 from ipd.hardware.compass import format_standard
 from ipd.hardware.sensor_board import encode_frame

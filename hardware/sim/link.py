@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from collections import deque
 
-from ipd.frames import STOP, ActuatorCommand
+from ipd.core.frames import STOP, ActuatorCommand
 
 
 class ActuationLink:

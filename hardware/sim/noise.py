@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
-from ipd.ir_model import IRNoise
+from ipd.core.ir_model import IRNoise
 
 
 @dataclass(frozen=True, slots=True)
@@ -14,7 +14,7 @@ class SimNoise:
 
     Compass figures are the TCM2-20's (thesis 2.3.3): 0.5 deg RMS level, 1 deg on an incline; the
     incline figure applies once the chassis pitch exceeds ``compass_incline_deg``. IR noise is in
-    ADC counts (``ipd.ir_model``); spikes are single-sample random counts.
+    ADC counts (``ipd.core.ir_model``); spikes are single-sample random counts.
     """
 
     ir_sd_counts: float = 0.7
@@ -73,3 +73,31 @@ class SensorDropout:
 
 
 Disturbance = YawSlip | LinearSlip | SensorDropout
+
+
+def parse_disturbance(spec: str) -> YawSlip | LinearSlip:
+    """One slip spec (``yaw:STEP:DEG``, ``back:STEP:STEPS`` or ``KIND@T:AMOUNT``) -> a YawSlip or LinearSlip.
+
+    The form ``ipd sim --slip`` and the campaign's run lines use; a bad spec raises ValueError.
+    """
+    kind, sep, rest = spec.partition("@")
+    at_t = at_step = None
+    try:
+        if sep:
+            when, _, amount = rest.partition(":")
+            at_t = float(when)
+        else:
+            kind, when, amount = spec.split(":")
+            at_step = int(when)
+        value = float(amount)
+    except ValueError:
+        raise ValueError(
+            f"bad --slip {spec!r}: expected yaw:STEP:DEG, back:STEP:STEPS or KIND@T:AMOUNT"
+        ) from None
+    if kind == "yaw":
+        return YawSlip(value, at_t=at_t, at_step=at_step)
+    if kind == "back":
+        if value <= 0:
+            raise ValueError(f"bad --slip {spec!r}: STEPS must be positive")
+        return LinearSlip(value, at_t=at_t, at_step=at_step)
+    raise ValueError(f"bad --slip {spec!r}: kind must be 'yaw' or 'back'")

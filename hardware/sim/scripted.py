@@ -10,7 +10,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from ipd.frames import STOP, ActuatorCommand, SensorFrame
+from ipd.core.frames import STOP, ActuatorCommand, SensorFrame
 from ipd.hardware.sim.world import GroundTruth, SimulatedRobot
 
 

@@ -16,14 +16,14 @@ from typing import Literal
 
 import numpy as np
 
-from ipd.calibration import adc_to_volts, dwt_angle_deg, dwt_volts, gp2d12_distance_in, volts_to_adc
-from ipd.frames import NEVER, ActuatorCommand, SensorFrame
+from ipd.core.calibration import adc_to_volts, dwt_angle_deg, dwt_volts, gp2d12_distance_in, volts_to_adc
+from ipd.core.frames import NEVER, ActuatorCommand, SensorFrame
+from ipd.core.ir_model import GP2D12Model
+from ipd.core.profile import ANDROS, PlatformProfile
+from ipd.core.stair_geometry import Staircase, StairParams
 from ipd.hardware.sim.body import BodyPose, StairTerrain
 from ipd.hardware.sim.link import ActuationLink
 from ipd.hardware.sim.noise import Disturbance, LinearSlip, SensorDropout, SimNoise, YawSlip
-from ipd.ir_model import GP2D12Model
-from ipd.profile import ANDROS, PlatformProfile
-from ipd.stair_geometry import Staircase, StairParams
 
 TIP_OVER_SKEW_DEG = 25.0  # thesis 3.2.5: beyond 25 deg the skew is unrecoverable
 _IR_MAX_RANGE_IN = 40.0  # beyond the GP2D12's 80 cm; the model reads "nothing in range" past it

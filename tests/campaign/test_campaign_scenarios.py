@@ -1,4 +1,4 @@
-"""Scenario drawing, success rule, failure classes and the summary of ``ipd.campaign`` (in process)."""
+"""Scenario drawing, success rule, failure classes and the summary of ``ipd.lab.campaign`` (in process)."""
 
 from __future__ import annotations
 
@@ -10,9 +10,9 @@ from concurrent.futures import ThreadPoolExecutor
 
 import pytest
 
-from ipd import campaign
-from ipd.campaign import Scenario, draw_scenario, failure_class, is_success, run_seed, summarize
 from ipd.cli import sim as sim_cli
+from ipd.lab import campaign
+from ipd.lab.campaign import Scenario, draw_scenario, failure_class, is_success, run_seed, summarize
 
 DRAWS = [draw_scenario(7, i) for i in range(400)]
 
@@ -166,12 +166,12 @@ def test_summary_counts_rates_and_failures():
 
 
 def test_a_crashing_run_is_an_error_record_not_a_crash(monkeypatch):
-    import ipd.simulate
+    import ipd.service.simulate
 
     def boom(*a, **k):
         raise RuntimeError("world fell over")
 
-    monkeypatch.setattr(ipd.simulate, "run_behavior", boom)
+    monkeypatch.setattr(ipd.service.simulate, "run_behavior", boom)
     rec = campaign.run_one(draw_scenario(1, 0))
     assert rec["result"] == "ERROR" and not rec["success"]
     assert rec["failure_class"].startswith("error: RuntimeError")
@@ -180,9 +180,9 @@ def test_a_crashing_run_is_an_error_record_not_a_crash(monkeypatch):
 
 
 def test_run_campaign_writes_one_flushed_line_per_run(monkeypatch):
-    import ipd.simulate
+    import ipd.service.simulate
 
-    monkeypatch.setattr(ipd.simulate, "run_behavior", lambda d, p, **k: {**OK, "steps": p.steps})
+    monkeypatch.setattr(ipd.service.simulate, "run_behavior", lambda d, p, **k: {**OK, "steps": p.steps})
     scenarios = [draw_scenario(2, i) for i in range(5)]
     out = io.StringIO()
     seen = []

@@ -24,19 +24,19 @@ from typing import Any
 import structlog
 
 import jaus_codec as jc
-from ipd.calibration import volts_to_adc
-from ipd.controller import Controller, Inbound
-from ipd.frames import STOP
+from ipd.core.calibration import volts_to_adc
+from ipd.core.frames import STOP
+from ipd.core.profile import ANDROS
+from ipd.core.stair_geometry import StairParams
 from ipd.hardware.andros_link import LinkDecoder
 from ipd.hardware.compass import format_standard
 from ipd.hardware.facade import SerialConfig, SerialHardware
 from ipd.hardware.sensor_board import encode_frame
 from ipd.hardware.sim import SimulatedRobot
-from ipd.profile import ANDROS
-from ipd.runner import TickLoop
-from ipd.service import configure_logging, log_event
-from ipd.stair_geometry import StairParams
-from ipd.trace import TraceWriter, read_trace
+from ipd.service.controller import Controller, Inbound
+from ipd.service.server import configure_logging, log_event
+from ipd.service.tickloop import TickLoop
+from ipd.service.trace import TraceWriter, read_trace
 
 OCU = jc.Address(2, 1, 40, 1)
 OCU_LOW = jc.Address(3, 1, 40, 1)  # a second OCU of lower authority

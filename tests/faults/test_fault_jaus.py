@@ -16,9 +16,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import jaus_codec as jc
-from ipd.controller import Controller, Inbound
+from ipd.core.profile import ANDROS
 from ipd.hardware.sim import SimulatedRobot
-from ipd.profile import ANDROS
+from ipd.service.controller import Controller, Inbound
 
 
 def _rig(tmp_path, seed: int = 0) -> ClimbRig:
@@ -148,7 +148,7 @@ _CONTROLLER = Controller(ANDROS)
 @given(st.lists(st.binary(max_size=64), max_size=8), st.sampled_from(["opc", "raw"]))
 def test_fuzzed_datagrams_never_crash_the_step(datagrams, framing):
     """Random bytes, and real messages with bytes flipped, through ``Controller.step``."""
-    from ipd.frames import SensorFrame
+    from ipd.core.frames import SensorFrame
 
     seeds = [jc.encode(set_behavior(1), destination=IPD, source=OCU_LOW), *datagrams]
     mutated = [bytes(b ^ 0x5A if i % 7 == 3 else b for i, b in enumerate(seeds[0]))]

@@ -14,10 +14,10 @@ from dataclasses import replace
 import pytest
 from fault_rig import STAIRS, ClimbRig, SerialWorld, failure_events, is_stop
 
-from ipd.frames import SensorFrame
+from ipd.core.frames import SensorFrame
+from ipd.core.perception import DWT_RAIL_MARGIN_V, Perception
+from ipd.core.profile import ANDROS
 from ipd.hardware.sim import SensorDropout, SimNoise, SimulatedRobot
-from ipd.perception import DWT_RAIL_MARGIN_V, Perception
-from ipd.profile import ANDROS
 
 
 def _serial_rig(tmp_path, seed: int = 0) -> tuple[ClimbRig, SerialWorld]:

@@ -15,8 +15,8 @@ import pytest
 from fault_rig import STAIRS, ClimbRig, SerialWorld, failure_events, is_stop
 
 import jaus_codec as jc
+from ipd.core.profile import ANDROS
 from ipd.hardware.sim import SimulatedRobot
-from ipd.profile import ANDROS
 
 MID_CLIMB_TICKS = 300  # 15 s into a 4-step ascent: on the flight
 

@@ -9,7 +9,7 @@ from typing import Any
 
 from live_helpers import IPD_EXE, WALL_TIMEOUT_S, LiveService
 
-from ipd.ocu import ConfirmScreen, JausLink, OcuApp, Stairs, Telemetry
+from ipd.ocu.console import ConfirmScreen, JausLink, OcuApp, Stairs, Telemetry
 
 TREE = [
     {"id": 0, "name": "Set Behavior 1: ascend", "type": "Sequence", "parent": None, "status": "RUNNING"},

@@ -13,7 +13,7 @@ import pytest
 from live_helpers import IPD_EXE, LiveService, ascend_message, wait_for
 from prometheus_client.parser import text_string_to_metric_families
 
-from ipd.status_http import MetricsSnapshot, StatusServer
+from ipd.observe.status_http import MetricsSnapshot, StatusServer
 
 ROWS = [
     {"id": 0, "name": "Set Behavior 1: ascend", "type": "Sequence", "parent": None, "status": "RUNNING"},

@@ -11,9 +11,9 @@ import threading
 import pytest
 from seeing_helpers import ipd, lines_of
 
-from ipd.dot import STATUS_FILL, bare_rows, render, tree_dot
-from ipd.replay import load_trace
-from ipd.stair_geometry import StairParams
+from ipd.core.stair_geometry import StairParams
+from ipd.observe.dot import STATUS_FILL, bare_rows, render, tree_dot
+from ipd.observe.replay import load_trace
 
 NODE = re.compile(r'^\s+n(\d+) \[label="(.*?)", fillcolor="(#[0-9a-f]+)"', re.M)
 

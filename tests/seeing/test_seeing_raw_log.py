@@ -8,8 +8,8 @@ import json
 import pytest
 from seeing_helpers import STAIRS, ipd, lines_of
 
-from ipd.replay import load_raw_log
-from ipd.trace import TraceError
+from ipd.observe.replay import load_raw_log
+from ipd.service.trace import TraceError
 
 STAIRS_ARG = ",".join(STAIRS[k] for k in ("rise", "run", "steps", "heading"))
 COLUMNS = (

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from seeing_helpers import ipd, lines_of
 
-from ipd.trace import TRACE_VERSION
+from ipd.service.trace import TRACE_VERSION
 
 
 def test_recorded_sim_trace_is_a_service_trace(ascent_trace):

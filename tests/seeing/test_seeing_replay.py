@@ -8,8 +8,8 @@ import re
 import pytest
 from seeing_helpers import ipd, lines_of, write_lines
 
-from ipd.replay import load_trace, replay_trace
-from ipd.trace import TraceError
+from ipd.observe.replay import load_trace, replay_trace
+from ipd.service.trace import TraceError
 
 
 @pytest.mark.parametrize("which", ["ascent_trace", "descent_trace"])

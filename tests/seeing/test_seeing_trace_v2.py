@@ -8,11 +8,11 @@ import math
 import pytest
 from seeing_helpers import lines_of
 
-from ipd.controller import Controller
-from ipd.recording import run_recorded
-from ipd.replay import load_trace, replay_trace
-from ipd.stair_geometry import StairParams
-from ipd.trace import TRACE_VERSION
+from ipd.core.stair_geometry import StairParams
+from ipd.observe.replay import load_trace, replay_trace
+from ipd.service.controller import Controller
+from ipd.service.recording import run_recorded
+from ipd.service.trace import TRACE_VERSION
 
 
 @pytest.fixture(scope="module")

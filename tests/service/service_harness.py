@@ -63,7 +63,7 @@ class ServiceProcess:
             self.proc.wait()
 
     def ticks(self) -> list[dict[str, Any]]:
-        from ipd.trace import read_trace
+        from ipd.service.trace import read_trace
 
         return [line for line in read_trace(self.trace) if line["kind"] == "tick"]
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ipd.authority import (
+from ipd.service.authority import (
     CONTROL_ACCEPTED,
     INSUFFICIENT_AUTHORITY,
     ComponentControl,

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from ipd.config import ConfigError, load_config, parse_host_port
-from ipd.profile import ANDROS
+from ipd.core.profile import ANDROS
+from ipd.service.config import ConfigError, load_config, parse_host_port
 
 GOOD = """
 profile = "andros"

@@ -9,11 +9,11 @@ from dataclasses import replace
 import pytest
 
 import jaus_codec as jc
-from ipd.controller import Controller, Inbound
-from ipd.frames import STOP
+from ipd.core.frames import STOP
+from ipd.core.profile import ANDROS
+from ipd.core.stair_geometry import StairParams
 from ipd.hardware.sim import SimulatedRobot
-from ipd.profile import ANDROS
-from ipd.stair_geometry import StairParams
+from ipd.service.controller import Controller, Inbound
 
 OCU = jc.Address(2, 1, 40, 1)
 IPD = jc.Address(1, 1, 99, 1)

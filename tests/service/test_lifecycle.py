@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from ipd.lifecycle import (
+from ipd.service.lifecycle import (
     EMERGENCY,
     FAILURE,
     INITIALIZE,

@@ -5,8 +5,8 @@ from __future__ import annotations
 import asyncio
 from dataclasses import dataclass, field
 
-from ipd.frames import STOP, ActuatorCommand, SensorFrame
-from ipd.runner import TickLoop, TickStats
+from ipd.core.frames import STOP, ActuatorCommand, SensorFrame
+from ipd.service.tickloop import TickLoop, TickStats
 
 
 @dataclass

@@ -19,7 +19,7 @@ def _events(ticks, kind):
 
 
 def _assert_every_tick_in_order(service: ServiceProcess) -> list[dict]:
-    from ipd.trace import read_trace
+    from ipd.service.trace import read_trace
 
     lines = list(read_trace(service.trace))
     assert lines[0]["kind"] == "header" and lines[0]["hardware"] == "sim"

@@ -131,7 +131,7 @@ def test_ipd_send_faces(tmp_path):
     finally:
         assert service.stop(signal.SIGINT) == 0  # SIGINT stops the robot and exits 0
     assert service.log_lines()[-1]["event"] == "stopped"
-    from ipd.trace import read_trace
+    from ipd.service.trace import read_trace
 
     assert list(read_trace(service.trace))[-1]["reason"] == "SIGINT"
 

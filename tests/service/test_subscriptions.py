@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import itertools
 
-from ipd.subscriptions import (
+from ipd.service.subscriptions import (
     SC_COMPONENT_NOT_CAPABLE,
     SC_INVALID_PARAMETER,
     SC_SUCCESSFUL,

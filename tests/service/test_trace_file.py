@@ -8,8 +8,8 @@ import math
 
 import pytest
 
-from ipd.frames import ActuatorCommand, SensorFrame
-from ipd.trace import (
+from ipd.core.frames import ActuatorCommand, SensorFrame
+from ipd.service.trace import (
     TRACE_VERSION,
     TraceError,
     TraceWriter,

@@ -5,8 +5,8 @@ from __future__ import annotations
 import pytest
 from py_trees.common import Status
 
-from ipd.profile import ANDROS
-from ipd.stair_geometry import StairParams
+from ipd.core.profile import ANDROS
+from ipd.core.stair_geometry import StairParams
 from ipd.trees.actions import AlignPlatform, ComputeStairGeometry, Drive, MoveFlipper, StopRobot
 
 

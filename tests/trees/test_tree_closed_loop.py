@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import pytest
 
+from ipd.core.stair_geometry import StairParams
 from ipd.hardware.sim import LinearSlip, YawSlip
-from ipd.simulate import run_behavior
-from ipd.stair_geometry import StairParams
+from ipd.service.simulate import run_behavior
 
 pytestmark = pytest.mark.slow
 

@@ -8,8 +8,8 @@ from __future__ import annotations
 import py_trees
 import pytest
 
-from ipd.recording import run_recorded
-from ipd.stair_geometry import StairParams
+from ipd.core.stair_geometry import StairParams
+from ipd.service.recording import run_recorded
 from ipd.trees.base import IPDBehaviour
 
 

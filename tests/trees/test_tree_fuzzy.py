@@ -1,4 +1,4 @@
-"""The fuzzy set tables of thesis 3.2.3 (src/ipd/fuzzy.py)."""
+"""The fuzzy set tables of thesis 3.2.3 (src/ipd/core/fuzzy.py)."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from ipd.fuzzy import (
+from ipd.core.fuzzy import (
     SkewVerdict,
     TrackSet,
     align_turn_pct,

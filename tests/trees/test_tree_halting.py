@@ -7,8 +7,8 @@ from collections import deque
 
 import pytest
 
-from ipd.profile import ANDROS
-from ipd.trees.halting import RateEstimator, heading_halt, make_halt, track_halt
+from ipd.core.halting import RateEstimator, heading_halt, make_halt, track_halt
+from ipd.core.profile import ANDROS
 
 
 class LaggedAxis:

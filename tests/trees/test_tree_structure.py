@@ -7,9 +7,9 @@ import pytest
 from py_trees.common import ParallelPolicy, Status
 from tree_helpers import make_percepts
 
-from ipd.frames import ActuatorCommand
-from ipd.profile import ANDROS
-from ipd.stair_geometry import StairParams
+from ipd.core.frames import ActuatorCommand
+from ipd.core.profile import ANDROS
+from ipd.core.stair_geometry import StairParams
 from ipd.trees.builders import Stage, ascend_tree, aux_actuator_tree, descend_tree
 from ipd.trees.runner import BehaviorRunner, walk
 

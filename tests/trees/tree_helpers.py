@@ -7,7 +7,7 @@ import dataclasses
 import typing
 
 try:
-    from ipd.perception import Percepts
+    from ipd.core.perception import Percepts
 except ImportError:  # the sensor pipeline not built yet: a stand-in with the promised fields
 
     @dataclasses.dataclass(frozen=True, slots=True)

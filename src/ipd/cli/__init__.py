@@ -31,7 +31,7 @@ class UsageError(Exception):
 
 def parse_stairs(text: str):
     """``RISE,RUN,STEPS,HEADING`` (in, in, count, deg), the form every verb's ``--stairs`` takes."""
-    from ipd.stair_geometry import StairParams
+    from ipd.core.stair_geometry import StairParams
 
     parts = text.split(",")
     if len(parts) != 4:

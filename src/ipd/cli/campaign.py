@@ -24,7 +24,7 @@ _DASK = re.compile(r"^dask://([A-Za-z0-9_.\-]+|\[[0-9a-fA-F:]+\]):(\d{1,5})$")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from ipd.campaign import DEFAULT_SLIP_RATE
+    from ipd.lab.campaign import DEFAULT_SLIP_RATE
 
     parser.add_argument("--runs", type=int, required=True, help="number of runs")
     parser.add_argument("--seed", type=int, required=True, help="campaign seed (>= 0)")
@@ -135,7 +135,7 @@ def _progress(total: int) -> Iterator[Callable[[dict[str, Any]], None]]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ipd import campaign
+    from ipd.lab import campaign
 
     _check(args)
     os.makedirs(args.out, exist_ok=True)

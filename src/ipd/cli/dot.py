@@ -51,9 +51,9 @@ def _format(args: argparse.Namespace) -> str:
 
 
 def _from_trace(args: argparse.Namespace) -> str:
-    from ipd.dot import legend_title, tree_dot
-    from ipd.replay import load_trace
-    from ipd.trace import TraceError
+    from ipd.observe.dot import legend_title, tree_dot
+    from ipd.observe.replay import load_trace
+    from ipd.service.trace import TraceError
 
     try:
         trace = load_trace(args.trace)
@@ -88,7 +88,7 @@ def _from_live(address: str) -> str:
 
 def _bare(args: argparse.Namespace) -> str:
     from ipd.cli import parse_stairs
-    from ipd.dot import bare_rows, tree_dot
+    from ipd.observe.dot import bare_rows, tree_dot
 
     params = parse_stairs(args.stairs)
     rows = bare_rows(args.behavior, params, controller=args.controller)
@@ -97,7 +97,7 @@ def _bare(args: argparse.Namespace) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ipd.dot import GraphvizMissing, render
+    from ipd.observe.dot import GraphvizMissing, render
 
     sources = [s for s in ("trace", "live", "behavior") if getattr(args, s)]
     if len(sources) != 1:

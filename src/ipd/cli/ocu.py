@@ -1,4 +1,4 @@
-"""``ipd ocu``: the operator console, a terminal OCU on Textual (see :mod:`ipd.ocu`).
+"""``ipd ocu``: the operator console, a terminal OCU on Textual (see :mod:`ipd.ocu.console`).
 
 It talks to the service over JAUS UDP like ``ipd send`` (same client, same defaults) and reads the
 service's status page (``ipd run --http``) for the tree and the measured flipper angles.
@@ -39,7 +39,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def parse_stairs(text: str) -> object:
-    from ipd.ocu import Stairs
+    from ipd.ocu.console import Stairs
 
     parts = text.split(",")
     try:
@@ -57,9 +57,9 @@ def parse_stairs(text: str) -> object:
 
 def run(args: argparse.Namespace) -> int:
     from ipd.cli.send import OcuClient
-    from ipd.config import parse_host_port
-    from ipd.node import parse_address
-    from ipd.ocu import JausLink, OcuApp
+    from ipd.ocu.console import JausLink, OcuApp
+    from ipd.service.config import parse_host_port
+    from ipd.service.node import parse_address
 
     try:
         host, port = parse_host_port(args.to)

@@ -1,5 +1,5 @@
 """``ipd plot TRACE -o FILE.png``: a recorded trace on one time axis (IR, derivatives, heading,
-flippers, wrench, state and stage timeline; ``ipd.plot``)."""
+flippers, wrench, state and stage timeline; ``ipd.observe.plot``)."""
 
 from __future__ import annotations
 
@@ -21,9 +21,9 @@ def run(args: argparse.Namespace) -> int:
         import matplotlib  # noqa: F401
     except ModuleNotFoundError:
         raise UsageError("plot needs matplotlib: pip install 'ipd[plot]'") from None
-    from ipd.plot import plot_trace
-    from ipd.replay import load_trace, profile_of
-    from ipd.trace import TraceError
+    from ipd.observe.plot import plot_trace
+    from ipd.observe.replay import load_trace, profile_of
+    from ipd.service.trace import TraceError
 
     try:
         trace = load_trace(args.trace)

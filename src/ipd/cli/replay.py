@@ -86,8 +86,8 @@ def _text_difference(first: dict[str, Any]) -> str:
 
 
 def _replay_trace(args: argparse.Namespace) -> int:
-    from ipd.replay import load_trace, replay_trace
-    from ipd.trace import TraceError
+    from ipd.observe.replay import load_trace, replay_trace
+    from ipd.service.trace import TraceError
 
     if args.behavior or args.stairs or args.record:
         raise UsageError("--behavior, --stairs and --record are for raw sensor logs; a trace carries its own")
@@ -111,9 +111,9 @@ def _replay_trace(args: argparse.Namespace) -> int:
 
 
 def _replay_raw(args: argparse.Namespace) -> int:
-    from ipd.recording import RecordingError
-    from ipd.replay import load_raw_log, replay_raw
-    from ipd.trace import TraceError
+    from ipd.observe.replay import load_raw_log, replay_raw
+    from ipd.service.recording import RecordingError
+    from ipd.service.trace import TraceError
 
     if not (args.behavior and args.stairs):
         raise UsageError(f"{args.trace} is a raw sensor log: give --behavior ascend|descend and --stairs")
@@ -152,8 +152,8 @@ def _replay_raw(args: argparse.Namespace) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ipd.replay import sniff
-    from ipd.trace import TraceError
+    from ipd.observe.replay import sniff
+    from ipd.service.trace import TraceError
 
     try:
         kind = sniff(args.trace)
@@ -163,9 +163,9 @@ def run(args: argparse.Namespace) -> int:
 
 
 def sim_recorder(path: str) -> Callable[..., dict[str, Any]]:
-    """``ipd sim --record FILE``: :func:`ipd.recording.run_recorded` writing ``path``, with its
+    """``ipd sim --record FILE``: :func:`ipd.service.recording.run_recorded` writing ``path``, with its
     errors (stairs Set Behavior cannot carry, an unwritable file) as one-line usage errors."""
-    from ipd.recording import RecordingError, run_recorded
+    from ipd.service.recording import RecordingError, run_recorded
 
     def simulate(direction: str, params: Any, **kwargs: Any) -> dict[str, Any]:
         try:

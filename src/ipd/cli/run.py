@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from ipd.cli import UsageError, parse_stairs
-from ipd.config import ConfigError, ServiceConfig, load_config, parse_host_port
+from ipd.service.config import ConfigError, ServiceConfig, load_config, parse_host_port
 
 DEFAULT_STAIRS = "7,11,12,0"
 
@@ -98,11 +98,11 @@ def _real_hardware(config: ServiceConfig) -> Any:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ipd.controller import Controller
-    from ipd.node import IPD
-    from ipd.profile import ANDROS
-    from ipd.service import Service, ServiceOptions, configure_logging
-    from ipd.trace import DEFAULT_MAX_BYTES, TraceWriter
+    from ipd.core.profile import ANDROS
+    from ipd.service.controller import Controller
+    from ipd.service.node import IPD
+    from ipd.service.server import Service, ServiceOptions, configure_logging
+    from ipd.service.trace import DEFAULT_MAX_BYTES, TraceWriter
     from jaus_codec import Address
 
     config: ServiceConfig | None = None
@@ -201,7 +201,7 @@ def run(args: argparse.Namespace) -> int:
         max_ticks=args.max_ticks,
     )
     service = Service(controller, hardware, options, trace)
-    from ipd.status_http import ServiceStatus, StatusBindError, StatusServer
+    from ipd.observe.status_http import ServiceStatus, StatusBindError, StatusServer
 
     if http_bind is not None:  # a taken default port is a warning; a taken --http is an error
         service.http = StatusServer(ServiceStatus(service), *http_bind, required=args.http is not None)

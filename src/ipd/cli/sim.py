@@ -38,42 +38,25 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def parse_slip(spec: str):
-    """One ``--slip`` spec -> a YawSlip or LinearSlip."""
-    from ipd.hardware.sim import LinearSlip, YawSlip
+    """One ``--slip`` spec -> a YawSlip or LinearSlip; a bad spec is a usage error."""
+    from ipd.hardware.sim.noise import parse_disturbance
 
-    kind, sep, rest = spec.partition("@")
-    at_t = at_step = None
     try:
-        if sep:
-            when, _, amount = rest.partition(":")
-            at_t = float(when)
-        else:
-            kind, when, amount = spec.split(":")
-            at_step = int(when)
-        value = float(amount)
-    except ValueError:
-        raise UsageError(
-            f"bad --slip {spec!r}: expected yaw:STEP:DEG, back:STEP:STEPS or KIND@T:AMOUNT"
-        ) from None
-    if kind == "yaw":
-        return YawSlip(value, at_t=at_t, at_step=at_step)
-    if kind == "back":
-        if value <= 0:
-            raise UsageError(f"bad --slip {spec!r}: STEPS must be positive")
-        return LinearSlip(value, at_t=at_t, at_step=at_step)
-    raise UsageError(f"bad --slip {spec!r}: kind must be 'yaw' or 'back'")
+        return parse_disturbance(spec)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
 
 
 def run(args: argparse.Namespace) -> int:
-    from ipd.simulate import run_behavior
-    from ipd.stair_geometry import StairParams
+    from ipd.core.stair_geometry import StairParams
+    from ipd.service.simulate import run_behavior
 
     if args.steps < 1 or args.rise <= 0 or args.run <= 0:
         raise UsageError("--rise and --run must be positive and --steps at least 1")
     disturbances = [parse_slip(s) for s in args.slip]
     params = StairParams(args.rise, args.run, args.steps, args.heading)
     simulate = run_behavior
-    if args.record:  # through the Controller, in the service's trace format (ipd.recording)
+    if args.record:  # through the Controller, in the service's trace format (ipd.service.recording)
         from ipd.cli.replay import sim_recorder
 
         simulate = sim_recorder(args.record)

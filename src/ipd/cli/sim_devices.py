@@ -28,9 +28,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ipd.core.stair_geometry import StairParams
     from ipd.hardware.sim import SimNoise, SimulatedRobot
     from ipd.hardware.sim.devices import SimDevices
-    from ipd.stair_geometry import StairParams
 
     if args.rise <= 0 or args.run <= 0 or args.steps < 1:
         raise UsageError("--rise and --run must be > 0 and --steps >= 1")

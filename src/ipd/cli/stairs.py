@@ -13,9 +13,9 @@ import json
 import math
 
 from ipd.cli import UsageError
-from ipd.frames import SensorFrame
-from ipd.perception import Perception
-from ipd.profile import PROFILES
+from ipd.core.frames import SensorFrame
+from ipd.core.perception import Perception
+from ipd.core.profile import PROFILES
 
 REQUIRED = ("t", "front_adc", "rear_adc")
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ipd.profile import DWTCalibration, GP2D12Calibration
+from ipd.core.profile import DWTCalibration, GP2D12Calibration
 
 ADC_FULL_SCALE = 255  # TLC545: 8 bits
 

@@ -30,8 +30,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ipd.filters import FirstDifference, MedianFilter
-from ipd.profile import GP2D12Calibration, StairCounterTuning
+from ipd.core.filters import FirstDifference, MedianFilter
+from ipd.core.profile import GP2D12Calibration, StairCounterTuning
 
 REVERSAL_WAIT_TICKS = 4  # how long a nosing may wait for the other sensor's trend (0.2 s)
 LAG_TICKS = 4  # commanded motion reaches the tracks up to 0.2 s late (thesis 2.2, 5 Hz link)

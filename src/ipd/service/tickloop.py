@@ -1,4 +1,4 @@
-"""The 20 Hz runner: the I/O around the pure :class:`~ipd.controller.Controller`.
+"""The 20 Hz runner: the I/O around the pure :class:`~ipd.service.controller.Controller`.
 
 One tick (ARCHITECTURE.md): read the hardware, hand the controller the datagrams queued since the
 last tick, write its command to the actuators, send its replies, record the trace line, log its
@@ -21,9 +21,9 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
-from ipd.frames import STOP, ActuatorCommand, SensorFrame
+from ipd.core.frames import STOP, ActuatorCommand, SensorFrame
 from ipd.hardware.base import Hardware
-from ipd.trace import command_to_json, frame_to_json
+from ipd.service.trace import command_to_json, frame_to_json
 
 # Tick-duration histogram bucket upper bounds, seconds (Prometheus style, +Inf implied).
 BUCKETS_S: tuple[float, ...] = (
@@ -42,7 +42,7 @@ BUCKETS_S: tuple[float, ...] = (
 
 
 class Stepper(Protocol):
-    """What the runner drives: :class:`ipd.controller.Controller`."""
+    """What the runner drives: :class:`ipd.service.controller.Controller`."""
 
     def step(self, t: float, frame: SensorFrame, inbox: Sequence[Any]) -> Any: ...
 

@@ -8,7 +8,7 @@ than ``jump_in`` beyond it. Armed for a descent; latched until re-armed.
 
 from __future__ import annotations
 
-from ipd.filters import MedianFilter
+from ipd.core.filters import MedianFilter
 
 
 class EndOfWorld:

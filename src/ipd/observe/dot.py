@@ -1,7 +1,7 @@
 """A behaviour tree with each node's status as Graphviz dot (``ipd dot``).
 
 py_trees draws structure, not status; here each node of a tree snapshot (``BehaviorRunner.snapshot()``,
-or a trace's tick folded back into the same rows by ``ipd.replay.Trace.tree_rows``) is a box filled by
+or a trace's tick folded back into the same rows by ``ipd.observe.replay.Trace.tree_rows``) is a box filled by
 its status (success, failure, running, not visited),
 labelled with its name, type, feedback message and its own values: the guards' skew error and the
 stair counter's steps, a flipper's target and angle, a drive's distance (``extras()`` of each node).
@@ -112,7 +112,7 @@ def bare_rows(
     behavior: str, params: Any, profile: Any = None, controller: str = "predictive"
 ) -> list[dict[str, Any]]:
     """The snapshot of a freshly built tree (every node not visited): its bare structure."""
-    from ipd.profile import ANDROS
+    from ipd.core.profile import ANDROS
     from ipd.trees.builders import tree_for
     from ipd.trees.runner import BehaviorRunner
 

@@ -28,10 +28,10 @@ from typing import IO, Any
 
 import structlog
 
-from ipd.controller import Controller, Inbound, Outbound
 from ipd.hardware.base import Hardware
-from ipd.runner import TickLoop, TickStats
-from ipd.trace import TraceWriter
+from ipd.service.controller import Controller, Inbound, Outbound
+from ipd.service.tickloop import TickLoop, TickStats
+from ipd.service.trace import TraceWriter
 from jaus_codec.framing import OPC_PREFIX
 
 RECEIVE_BUFFER_BYTES = 4 * 1024 * 1024
@@ -198,7 +198,9 @@ class Service:
         self.signal_name: str | None = None
         self.loop_: TickLoop | None = None
         self.protocol: JausProtocol | None = None
-        self.http: Any = None  # optional read-only observer on this loop (ipd.status_http.StatusServer)
+        self.http: Any = (
+            None  # optional read-only observer on this loop (ipd.observe.status_http.StatusServer)
+        )
 
     def _on_signal(self, name: str) -> None:
         self.signal_name = name

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ipd.profile import PlatformProfile
+from ipd.core.profile import PlatformProfile
 
 
 @dataclass(frozen=True, slots=True)

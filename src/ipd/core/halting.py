@@ -194,7 +194,7 @@ def track_halt(profile, controller: str) -> ThesisHalt | PredictiveHalt:
 
 def heading_halt(profile, controller: str) -> ThesisHalt | PredictiveHalt:
     """Align-platform controller: the fuzzy turn-speed table, done inside +-4 deg (thesis 3.2.3)."""
-    from ipd.fuzzy import ALIGN_TURN_SPEED
+    from ipd.core.fuzzy import ALIGN_TURN_SPEED
 
     tol = profile.heading_tolerance_deg
     lead = lead_s(profile, sensor_delay_s=0.5 * (profile.heading_median_window - 1) * profile.tick_s)

@@ -6,7 +6,7 @@ Query Global Pose (heading) and Query Auxiliary Actuators (the commanded flipper
 service's status page (``/status``) adds what JAUS does not carry: the measured flipper angles and
 the behaviour tree with each node's status. Without the page the console still works on JAUS alone.
 
-Keys send the commands of ``ipd send`` through the same client (:class:`ipd.cli.send.OcuClient`):
+Keys send the commands of ``ipd send`` through the same client (:class:`ipd.ocu.client.OcuClient`):
 descend and shutdown ask for a confirmation first; emergency is one key (``e``) and needs no
 control. Every network call runs in a worker thread, so the screen never waits on the robot.
 """
@@ -29,7 +29,7 @@ from textual.markup import escape
 from textual.screen import ModalScreen
 from textual.widgets import Button, Footer, Header, Input, Label, RichLog, Static
 
-from ipd.lifecycle import EMERGENCY, FAILURE, INITIALIZE, READY, SHUTDOWN, STANDBY
+from ipd.service.lifecycle import EMERGENCY, FAILURE, INITIALIZE, READY, SHUTDOWN, STANDBY
 
 STATE_NAMES = {
     INITIALIZE: "Initialize",
@@ -111,7 +111,7 @@ class JausLink:
 
     # -- reading --------------------------------------------------------------------------------------
     def poll(self) -> Telemetry:
-        from ipd.cli.send import GPOS, IPD, NoReply
+        from ipd.ocu.client import GPOS, IPD, NoReply
 
         jc, ocu = self.jc, self.client
         out = Telemetry()
@@ -171,7 +171,7 @@ class JausLink:
     # -- commanding -----------------------------------------------------------------------------------
     def perform(self, command: str, **params: Any) -> dict[str, Any]:
         """One ``ipd send`` command; the reply as ``ipd send`` prints it."""
-        from ipd.cli.send import IPD, PD, NoReply
+        from ipd.ocu.client import IPD, PD, NoReply
 
         jc, ocu = self.jc, self.client
         simple = {

@@ -20,7 +20,7 @@ from dataclasses import fields
 from pathlib import Path
 from typing import IO, Any
 
-from ipd.frames import ActuatorCommand, SensorFrame
+from ipd.core.frames import ActuatorCommand, SensorFrame
 
 TRACE_VERSION = 2
 DEFAULT_MAX_BYTES = 64 * 1024 * 1024

@@ -1,4 +1,5 @@
-"""Replay: re-execute a recorded run through the same :class:`~ipd.controller.Controller` (``ipd replay``).
+"""Replay (``ipd replay``): re-execute a recorded run through the same
+:class:`~ipd.service.controller.Controller`.
 
 A trace (``docs/trace_format.md``) holds, per tick, the inputs (time, raw sensor frame, the datagrams
 received since the last tick) and what the controller made of them (state, tree status, command,
@@ -26,12 +27,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ipd.calibration import dwt_angle_deg, gp2d12_distance_in
-from ipd.controller import Controller, Inbound
-from ipd.frames import NEVER, STOP, ActuatorCommand, SensorFrame
-from ipd.profile import ANDROS, PROFILES, PlatformProfile
-from ipd.stair_geometry import StairParams
-from ipd.trace import (
+from ipd.core.calibration import dwt_angle_deg, gp2d12_distance_in
+from ipd.core.frames import NEVER, STOP, ActuatorCommand, SensorFrame
+from ipd.core.profile import ANDROS, PROFILES, PlatformProfile
+from ipd.core.stair_geometry import StairParams
+from ipd.service.controller import Controller, Inbound
+from ipd.service.trace import (
     TraceError,
     TreeView,
     check_tree_line,
@@ -540,9 +541,9 @@ def replay_raw(
 ) -> RawReplay:
     """Run the Controller over logged frames with ``direction`` commanded on ``params`` (the same
     scripted OCU as ``ipd sim --record``); optionally write the re-execution as a trace."""
-    from ipd.recording import ScriptedOcu, controller_header, set_behavior_message
-    from ipd.runner import TickLoop
-    from ipd.trace import TraceWriter
+    from ipd.service.recording import ScriptedOcu, controller_header, set_behavior_message
+    from ipd.service.tickloop import TickLoop
+    from ipd.service.trace import TraceWriter
 
     message = set_behavior_message(direction, params)
     ctrl = Controller(profile, halt_controller=controller)

@@ -2,7 +2,7 @@
 alignment bands and the flipper below / around / above sets.
 
 The thesis's "fuzzy" sets are crisp bands on an absolute error; the output of a band is a speed in
-percent of the actuator's maximum. Directions follow ``ipd.profile``: a positive rotation turns
+percent of the actuator's maximum. Directions follow ``ipd.core.profile``: a positive rotation turns
 clockwise (heading increases), a positive flipper rate raises the tip.
 """
 

@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ipd.calibration import gp2d12_adc
-from ipd.profile import GP2D12Calibration
+from ipd.core.calibration import gp2d12_adc
+from ipd.core.profile import GP2D12Calibration
 
 
 @dataclass(frozen=True, slots=True)

@@ -15,9 +15,9 @@ from typing import Any
 
 from py_trees.common import Status
 
-from ipd.frames import STOP, ActuatorCommand, SensorFrame
-from ipd.profile import ANDROS, PlatformProfile
-from ipd.stair_geometry import StairParams
+from ipd.core.frames import STOP, ActuatorCommand, SensorFrame
+from ipd.core.profile import ANDROS, PlatformProfile
+from ipd.core.stair_geometry import StairParams
 
 
 @dataclass(frozen=True, slots=True)
@@ -59,8 +59,8 @@ def run_behavior(
     namespace: str = "sim",
 ) -> dict[str, Any]:
     """Run ``direction`` ("ascend" / "descend") on the flight ``params``; return the summary dict."""
+    from ipd.core.perception import Perception
     from ipd.hardware.sim import SimulatedRobot
-    from ipd.perception import Perception
     from ipd.trees.builders import tree_for
     from ipd.trees.runner import BehaviorRunner
 
@@ -123,7 +123,7 @@ def run_behavior(
 
 def world_summary(params: StairParams, profile: PlatformProfile, truth: Any, max_skew: float) -> dict:
     """The stairs and the simulator's ground truth at the end of a run: the part of the ``ipd sim``
-    summary that ``run_behavior`` and the recorded run (``ipd.recording``) share."""
+    summary that ``run_behavior`` and the recorded run (``ipd.service.recording``) share."""
     return {
         "stair_length_in": round(params.length_in, 3),
         "pitch_deg": round(params.pitch_deg, 3),

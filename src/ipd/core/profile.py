@@ -56,7 +56,10 @@ class DWTCalibration:
 
 @dataclass(frozen=True, slots=True)
 class StairCounterTuning:
-    """Stair counter parameters (thesis 2.3.1, 4.1.2); see ``ipd.stair_counter`` for the reading taken."""
+    """Stair counter parameters (thesis 2.3.1, 4.1.2).
+
+    See ``ipd.core.stair_counter`` for the reading taken.
+    """
 
     threshold: float = -0.2  # thesis 4.1.2, on d2; drawn on plots (the decision uses the fields below)
     median_window: int = 3

@@ -8,7 +8,7 @@ on the nosings, appendix B's frame); at the foot and the top it gives the transi
 floor and front on a nosing; the tip over the apex when the centre passes the landing edge). Each
 sensor sits ``sensor_height_in`` above that line, 1 in apart (thesis 2.3.1), its beam
 perpendicular to the chassis (appendix B: gamma = 90 deg), ranged with ``Staircase.raycast`` and
-read through :class:`ipd.ir_model.GP2D12Model` (31.25 Hz refresh polled at 20 Hz, quantisation,
+read through :class:`ipd.core.ir_model.GP2D12Model` (31.25 Hz refresh polled at 20 Hz, quantisation,
 Gaussian noise, spikes).
 
 A beam crossing a nosing it sees is a true crossing; the true step events follow from the
@@ -28,9 +28,9 @@ from typing import Literal
 
 import numpy as np
 
-from ipd.ir_model import GP2D12Model, IRNoise
-from ipd.profile import ANDROS, PlatformProfile
-from ipd.stair_geometry import Staircase
+from ipd.core.ir_model import GP2D12Model, IRNoise
+from ipd.core.profile import ANDROS, PlatformProfile
+from ipd.core.stair_geometry import Staircase
 
 Mode = Literal["flight", "ascend", "descend"]
 MAX_RANGE_IN = 40.0

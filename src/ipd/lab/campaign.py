@@ -20,7 +20,7 @@ from typing import IO, Any
 
 import numpy as np
 
-from ipd.stair_geometry import StairParams
+from ipd.core.stair_geometry import StairParams
 
 RISE_IN = (6.0, 8.5)  # issue 8
 RUN_IN = (9.0, 12.0)  # issue 8
@@ -58,9 +58,9 @@ class Scenario:
         return StairParams(self.rise_in, self.run_in, self.steps, self.heading_deg)
 
     def disturbances(self) -> list[Any]:
-        from ipd.cli.sim import parse_slip
+        from ipd.hardware.sim.noise import parse_disturbance
 
-        return [parse_slip(s) for s in self.slips]
+        return [parse_disturbance(s) for s in self.slips]
 
     def command(self) -> str:
         """The ``ipd sim`` command line that runs exactly this scenario and prints its summary."""
@@ -152,7 +152,7 @@ def failure_class(summary: dict[str, Any]) -> str:
 def run_one(scenario: Scenario) -> dict[str, Any]:
     """Run one scenario; the record written to runs.jsonl. Never raises: a crash is a run with
     ``result`` "ERROR" and the exception as its reason."""
-    from ipd.simulate import run_behavior
+    from ipd.service.simulate import run_behavior
 
     try:
         summary = run_behavior(

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ipd.profile import PROFILES, PlatformProfile
+from ipd.core.profile import PROFILES, PlatformProfile
 
 DEFAULT_BIND = "127.0.0.1:3794"
 

@@ -1,5 +1,5 @@
-"""A whole simulated behaviour driven through the :class:`~ipd.controller.Controller`, recorded as a trace
-(``ipd sim --record FILE``).
+"""A whole simulated behaviour driven through the :class:`~ipd.service.controller.Controller`,
+recorded as a trace (``ipd sim --record FILE``).
 
 ``ipd sim`` ticks a tree directly; a service trace comes from the Controller. To give a simulated run
 the very trace format the service writes (``docs/trace_format.md``), so that ``ipd replay``, ``ipd dot``
@@ -18,13 +18,13 @@ from collections.abc import Sequence
 from typing import Any
 
 import jaus_codec as jc
-from ipd.controller import Controller, Inbound
-from ipd.node import IPD
-from ipd.profile import ANDROS, PlatformProfile
-from ipd.runner import TickLoop
-from ipd.simulate import SETTLE_S, default_max_time_s, world_summary
-from ipd.stair_geometry import StairParams
-from ipd.trace import TraceWriter
+from ipd.core.profile import ANDROS, PlatformProfile
+from ipd.core.stair_geometry import StairParams
+from ipd.service.controller import Controller, Inbound
+from ipd.service.node import IPD
+from ipd.service.simulate import SETTLE_S, default_max_time_s, world_summary
+from ipd.service.tickloop import TickLoop
+from ipd.service.trace import TraceWriter
 from jaus_codec import Address
 
 OCU_ADDRESS = Address(2, 1, 40, 1)  # a System Commander (RA 3.3 ID 40), as ``ipd send`` uses
@@ -120,9 +120,9 @@ def run_recorded(
     max_time_s: float | None = None,
 ) -> dict[str, Any]:
     """Run ``direction`` on ``params`` through the Controller, writing a trace to ``path`` (None: no
-    file); return a summary with the keys of :func:`ipd.simulate.run_behavior` plus ``trace``."""
+    file); return a summary with the keys of :func:`ipd.service.simulate.run_behavior` plus ``trace``."""
     from ipd.hardware.sim import SimulatedRobot
-    from ipd.simulate import failure_reason
+    from ipd.service.simulate import failure_reason
 
     message = set_behavior_message(direction, params)
     robot_kw: dict[str, Any] = {"profile": profile, "seed": seed, "disturbances": tuple(disturbances)}

@@ -10,12 +10,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
-from ipd.calibration import gp2d12_distance_in
-from ipd.end_of_world import EndOfWorld
-from ipd.filters import HeadingMedian
-from ipd.frames import ActuatorCommand, SensorFrame
-from ipd.profile import ANDROS, PlatformProfile
-from ipd.stair_counter import StairCounter
+from ipd.core.calibration import gp2d12_distance_in
+from ipd.core.end_of_world import EndOfWorld
+from ipd.core.filters import HeadingMedian
+from ipd.core.frames import ActuatorCommand, SensorFrame
+from ipd.core.profile import ANDROS, PlatformProfile
+from ipd.core.stair_counter import StairCounter
 
 # Frame faults that name one bad sentence or frame, already counted and dropped by the driver
 # ("compass:checksum", "sensor_board:lost", ...): a sample is lost, not the device. They stay in the

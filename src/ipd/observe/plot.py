@@ -14,7 +14,7 @@ import os
 from collections.abc import Sequence
 from typing import Any
 
-from ipd.profile import ANDROS, PlatformProfile
+from ipd.core.profile import ANDROS, PlatformProfile
 
 _NAN = math.nan
 

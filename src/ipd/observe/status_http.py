@@ -2,7 +2,7 @@
 
 An observer, never a participant: every answer is computed at request time from what the service
 already keeps (the controller's lifecycle, running tree, percepts and counters; the runner's
-:class:`~ipd.runner.TickStats`; the UDP queue's counts). Handlers run on the service's own asyncio
+:class:`~ipd.service.tickloop.TickStats`; the UDP queue's counts). Handlers run on the service's own asyncio
 loop between two ticks, so they read a consistent tick without locks and never run mid-tick; the one
 slow step, Graphviz's ``dot`` for ``/tree.svg``, runs in a worker thread so the 20 Hz deadline loop
 (thesis 2.3.1: the IR sensors are polled at 20 Hz) is never held up by it.
@@ -26,7 +26,7 @@ from aiohttp import web
 from prometheus_client import CollectorRegistry, generate_latest
 from prometheus_client.core import CounterMetricFamily, GaugeMetricFamily, HistogramMetricFamily
 
-from ipd.dot import GraphvizMissing, legend_title, render, tree_dot
+from ipd.observe.dot import GraphvizMissing, legend_title, render, tree_dot
 
 DEFAULT_HTTP = "127.0.0.1:8080"
 PAGE_REFRESH_MS = 500
@@ -77,7 +77,7 @@ def plain(value: Any) -> Any:
 
 
 class ServiceStatus:
-    """:class:`StatusSource` over a running :class:`ipd.service.Service` (read-only)."""
+    """:class:`StatusSource` over a running :class:`ipd.service.server.Service` (read-only)."""
 
     def __init__(self, service: Any) -> None:
         self.service = service
@@ -140,7 +140,7 @@ class ServiceStatus:
         )
 
     def metrics(self) -> MetricsSnapshot:
-        from ipd.runner import BUCKETS_S
+        from ipd.service.tickloop import BUCKETS_S
 
         c = self.service.controller
         tick = self.service.loop_

@@ -9,7 +9,7 @@ One step (ARCHITECTURE.md, "One tick"; thesis fig. 3-2):
 
 1. decode every datagram (malformed ones are counted and dropped), route it by destination to the
    IPD (99), the Primitive Driver (33) or the Global Pose Sensor (38), gate commands on component
-   control (``ipd.authority``), and apply commands in arrival order - between ticks, never mid-tick;
+   control (``ipd.service.authority``), and apply commands in arrival order - between ticks, never mid-tick;
    queries are answered at the end of the step, so replies describe this tick;
 2. perception (filters, stair counter, end of world) over the frame;
 3. safety: a sensor past its profile timeout or a device fault stops the robot this tick and sends
@@ -40,15 +40,15 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import jaus_codec as jc
-from ipd.authority import ComponentControl, ControlDecision
-from ipd.frames import STOP, ActuatorCommand, SensorFrame
-from ipd.lifecycle import Lifecycle
-from ipd.node import GLOBAL_POSE_SENSOR, IPD, PRIMITIVE_DRIVER, Node
-from ipd.perception import Perception, drive_sign
-from ipd.profile import ANDROS, PlatformProfile
-from ipd.stair_geometry import StairParams
-from ipd.subscriptions import ServiceConnections
-from ipd.trace import command_to_json
+from ipd.core.frames import STOP, ActuatorCommand, SensorFrame
+from ipd.core.perception import Perception, drive_sign
+from ipd.core.profile import ANDROS, PlatformProfile
+from ipd.core.stair_geometry import StairParams
+from ipd.service.authority import ComponentControl, ControlDecision
+from ipd.service.lifecycle import Lifecycle
+from ipd.service.node import GLOBAL_POSE_SENSOR, IPD, PRIMITIVE_DRIVER, Node
+from ipd.service.subscriptions import ServiceConnections
+from ipd.service.trace import command_to_json
 from jaus_codec import Address, DecodeError, Header
 
 ACK_NAK_REQUIRED, NAK, ACK = 1, 2, 3
@@ -128,7 +128,7 @@ def _derived(x: float | None) -> float | None:
 
 
 def _percepts_json(p: Any) -> dict[str, Any] | None:
-    """``ipd.perception.Percepts`` field by field (docs/trace_format.md): the tick runs this, so no
+    """``ipd.core.perception.Percepts`` field by field (docs/trace_format.md): the tick runs this, so no
     reflection; ``t`` exact, derived floats rounded."""
     if p is None:
         return None
@@ -258,7 +258,7 @@ class Controller:
 
     def _safety(self, frame: SensorFrame, percepts: Any) -> None:
         # percepts.stale: timeouts plus the frame's device faults, less one-off decode errors
-        # (ipd.perception.TRANSIENT_FAULTS) that lose a sample, not the device.
+        # (ipd.core.perception.TRANSIENT_FAULTS) that lose a sample, not the device.
         problems = sorted(set(getattr(percepts, "stale", ()) or ()))
         lc = self.lifecycle
         if problems:
@@ -779,7 +779,7 @@ class Controller:
                 record["tree"], record["tree_changes"] = None, []
         if recorder is not None and not recorder.announced:
             recorder.announced = True
-            record["tree_nodes"] = recorder.structure  # a new tree: its own trace line (ipd.trace)
+            record["tree_nodes"] = recorder.structure  # a new tree: its own trace line (ipd.service.trace)
         record["percepts"] = _percepts_json(percepts)
         record["teleop"] = command_to_json(self.teleop)
         record["controllers"] = {

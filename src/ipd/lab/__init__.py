@@ -1,0 +1,1 @@
+"""Experiments over the closed loop: the Monte Carlo campaign."""

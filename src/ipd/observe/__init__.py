@@ -1,0 +1,1 @@
+"""Looking at runs: replay, dot, plots and the live status page."""
