@@ -13,15 +13,76 @@ from dataclasses import dataclass
 from ipd.core.profile import PlatformProfile
 
 
+# What a staircase may be. Plausibility bounds, not climbability (the trees judge that): every
+# building stair is far inside them (IBC 1011.5.2: risers 4-7 in, treads at least 11 in; a flight
+# rises at most 12 ft between landings, 1011.8, under 40 risers), so a number outside is a mistake
+# (centimetres for inches, a swapped field) that is refused before the robot moves.
+RISE_IN = (1.0, 24.0)  # one riser, inches
+RUN_IN = (1.0, 48.0)  # one tread, inches
+STEPS = (1, 200)  # risers in the flight
+
+
+class InvalidStairs(ValueError):
+    """Stair parameters that describe no flight; the message says why, in one line."""
+
+
 @dataclass(frozen=True, slots=True)
 class StairParams:
     """Set Behavior 1/2 parameters (thesis table 3-6): rise and run of one step (in), step count,
-    stair heading (compass degrees)."""
+    stair heading (compass degrees).
+
+    Build one from a user's or a message's numbers with :meth:`checked`; :meth:`problem` is the one
+    check every entry point applies (the CLI's ``--stairs``, the console, Set Behavior, the tree).
+    """
 
     rise_in: float
     run_in: float
     steps: int
     heading_deg: float = 0.0
+
+    def problem(self, *, whole_inches: bool = False) -> str | None:
+        """Why these numbers are no flight, or None: finite, within :data:`RISE_IN`,
+        :data:`RUN_IN` and :data:`STEPS`, a whole number of steps, a finite heading; with
+        ``whole_inches``, rise and run whole inches too, as Set Behavior carries them (unsigned
+        integers, thesis table 3-4)."""
+        rise, run, steps, heading = self.rise_in, self.run_in, self.steps, self.heading_deg
+        numbers = (rise, run, steps)
+        if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (*numbers, heading)):
+            return f"stairs must be numbers: rise {rise!r}, run {run!r}, steps {steps!r}, heading {heading!r}"
+        if not all(math.isfinite(v) for v in numbers):
+            return f"stairs must be finite numbers: rise {rise} in, run {run} in, {steps} steps"
+        if not (
+            RISE_IN[0] <= rise <= RISE_IN[1]
+            and RUN_IN[0] <= run <= RUN_IN[1]
+            and STEPS[0] <= steps <= STEPS[1]
+        ):
+            return f"stairs out of range: rise {rise} in, run {run} in, {steps} steps"
+        if steps != int(steps):
+            return f"steps must be a whole number, got {steps}"
+        if whole_inches:
+            for name, value in (("rise", rise), ("run", run)):
+                if value != int(value):
+                    return f"{name} {value:g} in: Set Behavior carries whole inches (thesis table 3-4)"
+        if not math.isfinite(heading):
+            return "stair heading must be a finite number of degrees"
+        return None
+
+    @classmethod
+    def checked(
+        cls,
+        rise_in: float,
+        run_in: float,
+        steps: float,
+        heading_deg: float = 0.0,
+        *,
+        whole_inches: bool = False,
+    ) -> StairParams:
+        """The flight these numbers describe, heading normalised to 0..360; raises
+        :class:`InvalidStairs` with :meth:`problem`'s reason."""
+        reason = cls(rise_in, run_in, steps, heading_deg).problem(whole_inches=whole_inches)  # type: ignore[arg-type]
+        if reason:
+            raise InvalidStairs(reason)
+        return cls(float(rise_in), float(run_in), int(steps), float(heading_deg) % 360.0)
 
     @property
     def pitch_deg(self) -> float:

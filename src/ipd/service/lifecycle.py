@@ -22,10 +22,13 @@ from collections.abc import Callable
 
 from transitions.extensions import HierarchicalMachine
 
+from ipd.service.behaviours import BEHAVIOURS
+
 # RA 3.3 primary status codes (Report Component Status), as OpenJAUS's JausState enumerates them.
 INITIALIZE, READY, STANDBY, SHUTDOWN, FAILURE, EMERGENCY = 0, 1, 2, 3, 4, 5
 
-EXECUTING_LEAVES = ("AuxActuators", "Behavior1", "Behavior2")
+# One Executing leaf per behaviour kind, entered by its own trigger (ipd.service.behaviours).
+EXECUTING_LEAVES = tuple(b.kind for b in BEHAVIOURS)
 
 STATES: list = [
     "Initialize",
@@ -62,9 +65,7 @@ TRANSITIONS: list[dict] = [
     {"trigger": "clear_emergency", "source": "Emergency", "dest": "Standby"},
     {"trigger": "fail", "source": ["Standby", "Ready"], "dest": "Failure"},
     {"trigger": "shutdown", "source": _ALIVE, "dest": "Shutdown"},
-    {"trigger": "execute_aux", "source": "Ready", "dest": "Ready_Executing_AuxActuators"},
-    {"trigger": "execute_behavior1", "source": "Ready", "dest": "Ready_Executing_Behavior1"},
-    {"trigger": "execute_behavior2", "source": "Ready", "dest": "Ready_Executing_Behavior2"},
+    *({"trigger": b.execute, "source": "Ready", "dest": f"Ready_Executing_{b.kind}"} for b in BEHAVIOURS),
     {"trigger": "complete", "source": "Ready_Executing", "dest": "Ready_Idle"},
 ]
 
@@ -130,7 +131,7 @@ class Lifecycle:
 
     @property
     def running(self) -> str | None:
-        """ "AuxActuators", "Behavior1" or "Behavior2" while Executing, else None."""
+        """The running behaviour's kind (``ipd.service.behaviours``) while Executing, else None."""
         parts = self.state.split("_")
         return parts[2] if len(parts) == 3 else None
 
