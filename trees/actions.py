@@ -6,8 +6,6 @@ halted or pre-empted action leaves nothing moving.
 
 from __future__ import annotations
 
-import math
-
 from py_trees.common import Status
 
 from ipd.core.fuzzy import heading_error_deg
@@ -51,9 +49,9 @@ class ComputeStairGeometry(IPDBehaviour):
 
     def update(self) -> Status:
         p = self.params
-        values = (p.rise_in, p.run_in, p.heading_deg)
-        if p.steps < 1 or p.rise_in <= 0 or p.run_in < 0 or not all(math.isfinite(v) for v in values):
-            return self.fail(f"no flight: rise {p.rise_in}, run {p.run_in}, steps {p.steps}")
+        problem = p.problem()
+        if problem:
+            return self.fail(f"no flight: {problem}")
         self.write(STAIR_HEADING, p.heading_deg % 360.0)
         self.write(STAIR_STEPS, p.steps)
         self.write(STAIR_LENGTH, p.length_in)

@@ -9,7 +9,8 @@ from typing import Any
 
 from live_helpers import IPD_EXE, WALL_TIMEOUT_S, LiveService
 
-from ipd.ocu.console import ConfirmScreen, JausLink, OcuApp, Stairs, Telemetry
+from ipd.core.stair_geometry import StairParams
+from ipd.ocu.console import ConfirmScreen, JausLink, OcuApp, Telemetry
 
 TREE = [
     {"id": 0, "name": "Set Behavior 1: ascend", "type": "Sequence", "parent": None, "status": "RUNNING"},
@@ -53,7 +54,7 @@ async def _until(pilot: Any, predicate: Any, what: str) -> Any:
 
 
 def _drive(link: Any, script: Any, **kw: Any) -> OcuApp:
-    app = OcuApp(link, Stairs(7, 11, 4, 90.0), poll_s=kw.pop("poll_s", 0.2))
+    app = OcuApp(link, StairParams(7, 11, 4, 90.0), poll_s=kw.pop("poll_s", 0.2))
 
     async def main() -> None:
         async with app.run_test(size=(130, 45)) as pilot:
@@ -94,7 +95,7 @@ def test_keys_send_the_commands_of_ipd_send():
     assert others == sorted(["set-behavior", "standby", "resume", "reset", "clear-emergency"])
     assert commands.count("wrench") >= 2
     ((_, ascend),) = [(c, p) for c, p in link.performed if c == "set-behavior"]
-    assert ascend == {"behavior": 1, "stairs": Stairs(7, 11, 4, 90.0)}
+    assert ascend == {"behavior": 1, "stairs": StairParams(7, 11, 4, 90.0)}
     assert {"linear": 25.0, "turn": 0.0} in [p for c, p in link.performed if c == "wrench"]
     assert all(r["accepted"] for r in app.replies)
 
@@ -116,7 +117,7 @@ def test_descend_asks_first_and_no_cancels():
 
     link = FakeLink()
     _drive(link, script)
-    assert link.performed == [("set-behavior", {"behavior": 2, "stairs": Stairs(7, 11, 4, 90.0)})]
+    assert link.performed == [("set-behavior", {"behavior": 2, "stairs": StairParams(7, 11, 4, 90.0)})]
 
 
 def test_emergency_is_one_key_even_with_a_question_open():

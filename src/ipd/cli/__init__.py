@@ -29,20 +29,22 @@ class UsageError(Exception):
     """A user mistake a verb reports as one line and exit code 2."""
 
 
-def parse_stairs(text: str):
-    """``RISE,RUN,STEPS,HEADING`` (in, in, count, deg), the form every verb's ``--stairs`` takes."""
-    from ipd.core.stair_geometry import StairParams
+def parse_stairs(text: str, *, whole_inches: bool = False):
+    """``RISE,RUN,STEPS,HEADING`` (in, in, count, deg), the form every verb's ``--stairs`` takes,
+    checked by ``StairParams.checked`` (with ``whole_inches`` where it becomes a Set Behavior)."""
+    from ipd.core.stair_geometry import InvalidStairs, StairParams
 
     parts = text.split(",")
     if len(parts) != 4:
         raise UsageError(f"--stairs wants RISE,RUN,STEPS,HEADING, got {text!r}")
     try:
-        rise, run, steps, heading = float(parts[0]), float(parts[1]), int(parts[2]), float(parts[3])
+        rise, run, steps, heading = (float(p) for p in parts)
     except ValueError:
         raise UsageError(f"--stairs wants numbers, got {text!r}") from None
-    if not (rise > 0 and run > 0 and steps >= 1):
-        raise UsageError(f"--stairs: rise and run must be > 0 and steps >= 1, got {text!r}")
-    return StairParams(rise, run, steps, heading % 360.0)
+    try:
+        return StairParams.checked(rise, run, steps, heading, whole_inches=whole_inches)
+    except InvalidStairs as exc:
+        raise UsageError(f"--stairs {text}: {exc}") from None
 
 
 def _load(module: str):

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import argparse
 
-from ipd.cli import UsageError
+from ipd.cli import UsageError, parse_stairs
 
 DEFAULT_STAIRS = "7,11,12,0"
 
@@ -38,25 +38,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--poll", type=float, default=0.5, help="seconds between two polls of the robot")
 
 
-def parse_stairs(text: str) -> object:
-    from ipd.ocu.console import Stairs
-
-    parts = text.split(",")
-    try:
-        if len(parts) != 4:
-            raise ValueError
-        stairs = Stairs(int(parts[0]), int(parts[1]), int(parts[2]), float(parts[3]))
-    except ValueError:
-        raise UsageError(
-            f"--stairs wants RISE,RUN,STEPS,HEADING (integers, heading in deg), got {text!r}"
-        ) from None
-    if stairs.rise_in < 1 or stairs.run_in < 1 or stairs.steps < 1:
-        raise UsageError(f"--stairs: rise, run and steps must be at least 1, got {text!r}")
-    return stairs
-
-
 def run(args: argparse.Namespace) -> int:
-    from ipd.cli.send import OcuClient
+    from ipd.ocu.client import OcuClient
     from ipd.ocu.console import JausLink, OcuApp
     from ipd.service.config import parse_host_port
     from ipd.service.node import parse_address
@@ -77,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError("--authority must be 0..255")
     if not args.poll > 0:
         raise UsageError("--poll must be positive")
-    stairs = parse_stairs(args.stairs)
+    stairs = parse_stairs(args.stairs, whole_inches=True)  # sent as Set Behavior: whole inches
     try:
         client = OcuClient((host, port), source, node, args.authority, "opc", args.timeout)  # type: ignore[arg-type]
     except OSError as exc:

@@ -10,13 +10,14 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 import time
 from typing import Any
 
 from ipd.cli import UsageError
+from ipd.core.stair_geometry import InvalidStairs, StairParams
 from ipd.ocu.client import GPOS, IPD, PD, SUBSCRIBABLE, NoReply, OcuClient
+from ipd.service.behaviours import set_aux_message, set_behavior_message, wrench_message
 
 __all__ = ["GPOS", "IPD", "PD", "SUBSCRIBABLE", "NoReply", "OcuClient", "add_arguments", "run"]
 
@@ -131,18 +132,11 @@ def _dispatch(ocu: OcuClient, jc: Any, args: argparse.Namespace) -> int:
     if c == "set-behavior":
         if args.behavior < 1 or args.behavior > 8:
             raise UsageError("behaviour must be 1..8")
-        for name in ("rise", "run", "steps"):
-            if getattr(args, name) < 0:
-                raise UsageError(f"--{name} must not be negative")
-        message = jc.SetBehavior(
-            behavior=args.behavior,
-            presence_vector=0b10111,
-            parameter_1=args.rise,
-            parameter_2=args.run,
-            parameter_3=args.steps,
-            parameter_5=args.heading,
-        )
-        return _result(ocu.command(message, IPD))
+        try:
+            stairs = StairParams.checked(args.rise, args.run, args.steps, args.heading, whole_inches=True)
+        except InvalidStairs as exc:
+            raise UsageError(str(exc)) from None
+        return _result(ocu.command(set_behavior_message(args.behavior, stairs), IPD))
     if c == "query-behavior":
         if args.behavior < 1 or args.behavior > 8:
             raise UsageError("behaviour must be 1..8")
@@ -150,18 +144,9 @@ def _dispatch(ocu: OcuClient, jc: Any, args: argparse.Namespace) -> int:
     if c == "set-aux":
         if args.front_deg is None and args.rear_deg is None:
             raise UsageError("set-aux needs --front-deg and/or --rear-deg")
-        pv, values = 0, {}
-        if args.front_deg is not None:
-            pv |= 1 << 4
-            values["aux_actuator_5"] = math.radians(args.front_deg)
-        if args.rear_deg is not None:
-            pv |= 1 << 5
-            values["aux_actuator_6"] = math.radians(args.rear_deg)
-        return _result(ocu.command(jc.SetAuxiliaryActuators(presence_vector=pv, **values), IPD))
+        return _result(ocu.command(set_aux_message(args.front_deg, args.rear_deg), IPD))
     if c == "wrench":
-        message = jc.SetWrenchEffort(
-            presence_vector=0b100001, propulsive_linear_x=args.linear, propulsive_rotational_z=args.turn
-        )
+        message = wrench_message(args.linear, args.turn)
         if args.hold < 0:
             raise UsageError("--hold must not be negative")
         result = ocu.command(message, PD)
@@ -170,10 +155,7 @@ def _dispatch(ocu: OcuClient, jc: Any, args: argparse.Namespace) -> int:
             time.sleep(min(0.2, max(0.0, deadline - time.monotonic())))
             result = ocu.command(message, PD)
         if args.hold:
-            stop = jc.SetWrenchEffort(
-                presence_vector=0b100001, propulsive_linear_x=0.0, propulsive_rotational_z=0.0
-            )
-            ocu.command(stop, PD)
+            ocu.command(wrench_message(0.0, 0.0), PD)
         return _result(result)
     if c == "query-aux":
         return _answer(ocu.query(jc.QueryAuxiliaryActuators(), IPD, jc.ReportAuxiliaryActuators))

@@ -48,13 +48,14 @@ def parse_slip(spec: str):
 
 
 def run(args: argparse.Namespace) -> int:
-    from ipd.core.stair_geometry import StairParams
+    from ipd.core.stair_geometry import InvalidStairs, StairParams
     from ipd.service.simulate import run_behavior
 
-    if args.steps < 1 or args.rise <= 0 or args.run <= 0:
-        raise UsageError("--rise and --run must be positive and --steps at least 1")
+    try:  # the simulator takes fractional inches; a recorded run's Set Behavior checks whole ones
+        params = StairParams.checked(args.rise, args.run, args.steps, args.heading)
+    except InvalidStairs as exc:
+        raise UsageError(str(exc)) from None
     disturbances = [parse_slip(s) for s in args.slip]
-    params = StairParams(args.rise, args.run, args.steps, args.heading)
     simulate = run_behavior
     if args.record:  # through the Controller, in the service's trace format (ipd.service.recording)
         from ipd.cli.replay import sim_recorder

@@ -12,7 +12,6 @@ from dataclasses import dataclass
 
 from ipd.core.profile import PlatformProfile
 
-
 # What a staircase may be. Plausibility bounds, not climbability (the trees judge that): every
 # building stair is far inside them (IBC 1011.5.2: risers 4-7 in, treads at least 11 in; a flight
 # rises at most 12 ft between landings, 1011.8, under 40 risers), so a number outside is a mistake

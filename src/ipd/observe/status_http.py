@@ -27,10 +27,10 @@ from prometheus_client import CollectorRegistry, generate_latest
 from prometheus_client.core import CounterMetricFamily, GaugeMetricFamily, HistogramMetricFamily
 
 from ipd.observe.dot import GraphvizMissing, legend_title, render, tree_dot
+from ipd.service.behaviours import display_name
 
 DEFAULT_HTTP = "127.0.0.1:8080"
 PAGE_REFRESH_MS = 500
-BEHAVIOUR_NAMES = {"Behavior1": "ascend", "Behavior2": "descend", "AuxActuators": "aux actuators"}
 # Controller counters that mean "a datagram or message was dropped", as the label of ipd_dropped_total.
 DROP_REASONS = ("malformed", "unroutable", "unknown", "unsupported", "errors")
 
@@ -112,7 +112,7 @@ class ServiceStatus:
                 "state": c.state,
                 "status_code": c.lifecycle.status_code,
                 "behaviour": running.kind if running else None,
-                "behaviour_name": BEHAVIOUR_NAMES.get(running.kind) if running else None,
+                "behaviour_name": display_name(running.kind) if running else None,
                 "parameters": running.params if running else None,
                 "protocol": getattr(runner, "protocol", None) if runner else None,
                 "stage": getattr(runner, "stage", None) if runner else None,
@@ -128,6 +128,8 @@ class ServiceStatus:
                 "aux_commanded_deg": {str(k): math.degrees(v) for k, v in sorted(c.aux_commanded.items())},
                 "stale": list(p.stale) if p is not None else [],
                 "last_result": c.last_result,
+                "last_outcome": c.last_outcome,
+                "last_refusal": c.last_refusal,
                 "counters": counters,
                 "runner": {
                     "ticks": stats.ticks if stats else 0,

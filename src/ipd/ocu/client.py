@@ -8,15 +8,21 @@ import time
 from collections.abc import Callable, Iterator
 from typing import Any
 
-IPD, PD, GPOS = 99, 33, 38
-SUBSCRIBABLE = {
-    "behavior1": (IPD, 0x5FF2),
-    "behavior2": (IPD, 0x5FF3),
-    "aux": (IPD, 0x5FF1),
-    "pose": (GPOS, 0x4402),
-    "status": (IPD, 0x4002),
+import jaus_codec as jc
+from ipd.service.behaviours import BEHAVIOURS
+from ipd.service.endpoint import ACK, ACK_NAK_REQUIRED, NAK
+from ipd.service.node import GLOBAL_POSE_SENSOR as GPOS
+from ipd.service.node import IPD
+from ipd.service.node import PRIMITIVE_DRIVER as PD
+
+__all__ = ["ACK", "ACK_NAK_REQUIRED", "GPOS", "IPD", "NAK", "PD", "SUBSCRIBABLE", "NoReply", "OcuClient"]
+
+# ``subscribe`` names -> (component, inform message code): each behaviour's report, pose and status.
+SUBSCRIBABLE: dict[str, tuple[int, int]] = {
+    **{b.subscription: (IPD, b.report_code) for b in BEHAVIOURS},
+    "pose": (GPOS, jc.ReportGlobalPose.COMMAND_CODE),
+    "status": (IPD, jc.ReportComponentStatus.COMMAND_CODE),
 }
-ACK_NAK_REQUIRED, NAK, ACK = 1, 2, 3
 
 
 class NoReply(Exception):
@@ -35,7 +41,6 @@ class OcuClient:
         framing: str = "opc",
         timeout: float = 2.0,
     ) -> None:
-        import jaus_codec as jc
         from jaus_codec import jsonform
 
         self.jc = jc

@@ -29,17 +29,24 @@ from textual.markup import escape
 from textual.screen import ModalScreen
 from textual.widgets import Button, Footer, Header, Input, Label, RichLog, Static
 
-from ipd.service.lifecycle import EMERGENCY, FAILURE, INITIALIZE, READY, SHUTDOWN, STANDBY
+import jaus_codec as jc
+from ipd.core.stair_geometry import StairParams
+from ipd.ocu.client import GPOS, IPD, PD, NoReply
+from ipd.service.behaviours import (
+    BEHAVIOURS,
+    BY_KIND,
+    BY_RUNNING_CODE,
+    FRONT_AUX,
+    IDLE_CODE,
+    REAR_AUX,
+    set_aux_message,
+    set_behavior_message,
+    wrench_message,
+)
+from ipd.service.lifecycle import READY, STATE_NAMES
 
-STATE_NAMES = {
-    INITIALIZE: "Initialize",
-    READY: "Ready",
-    STANDBY: "Standby",
-    SHUTDOWN: "Shutdown",
-    FAILURE: "Failure",
-    EMERGENCY: "Emergency",
-}
-RUNNING_NAMES = {0: "idle", 1: "aux actuators", 2: "ascend (Set Behavior 1)", 3: "descend (Set Behavior 2)"}
+# Report Component Status's secondary code -> what the operator reads (ipd.service.behaviours).
+RUNNING_NAMES = {IDLE_CODE: "idle", **{b.running_code: b.label for b in BEHAVIOURS}}
 STATUS_GLYPH = {
     "SUCCESS": "[green]✔[/]",
     "FAILURE": "[red]✘[/]",
@@ -50,20 +57,12 @@ POLL_S = 0.5
 WRENCH_STEP_PCT = 25.0
 
 
-@dataclass(frozen=True)
-class Stairs:
-    """Set Behavior parameters 1, 2, 3 and 5 (thesis table 3-6)."""
+DEFAULT_STAIRS = StairParams(7.0, 11.0, 12, 0.0)  # as ``ipd run``'s default staircase
 
-    rise_in: int = 7
-    run_in: int = 11
-    steps: int = 12
-    heading_deg: float = 0.0
 
-    def __str__(self) -> str:
-        return (
-            f"rise {self.rise_in} in, run {self.run_in} in, {self.steps} steps, "
-            f"heading {self.heading_deg:g} deg"
-        )
+def stairs_text(s: StairParams) -> str:
+    """Set Behavior parameters 1, 2, 3 and 5 (thesis table 3-6) as the operator reads them."""
+    return f"rise {s.rise_in:g} in, run {s.run_in:g} in, {s.steps} steps, heading {s.heading_deg:g} deg"
 
 
 @dataclass
@@ -98,8 +97,6 @@ class JausLink:
     """:class:`OcuLink` over JAUS UDP (the ``ipd send`` client) plus the optional status page."""
 
     def __init__(self, client: Any, status_url: str | None = None, http_timeout: float = 1.0) -> None:
-        import jaus_codec as jc
-
         self.jc = jc
         self.client = client
         self.status_url = status_url
@@ -111,8 +108,6 @@ class JausLink:
 
     # -- reading --------------------------------------------------------------------------------------
     def poll(self) -> Telemetry:
-        from ipd.ocu.client import GPOS, IPD, NoReply
-
         jc, ocu = self.jc, self.client
         out = Telemetry()
         try:
@@ -121,8 +116,10 @@ class JausLink:
                 code, secondary = status["primary_status_code"], status.get("secondary_status_code", 0)
                 out.state = STATE_NAMES.get(code, f"status {code}")
                 out.running = RUNNING_NAMES.get(secondary, f"code {secondary}") if code == READY else None
-                if code == READY and secondary in (2, 3):
-                    report = ocu.query(jc.QueryBehavior(behavior=secondary - 1), IPD, jc.ReportBehavior)
+                behaviour = BY_RUNNING_CODE.get(secondary) if code == READY else None
+                if behaviour is not None and behaviour.behavior is not None:
+                    query = jc.QueryBehavior(behavior=behaviour.behavior)
+                    report = ocu.query(query, IPD, jc.ReportBehavior)
                     fields_ = report["fields"]
                     if fields_.get("presence_vector"):
                         out.step_count = fields_.get("parameter_4")
@@ -140,7 +137,7 @@ class JausLink:
                     math.degrees(aux[f"aux_actuator_{k}"])
                     if aux.get(f"aux_actuator_{k}") is not None
                     else None
-                    for k in (5, 6)
+                    for k in (FRONT_AUX, REAR_AUX)
                 )
         except NoReply as exc:
             out.error = str(exc)
@@ -163,7 +160,8 @@ class JausLink:
         out.flippers_deg = (flippers.get("front_deg"), flippers.get("rear_deg"))
         out.tree = page.get("tree") or []
         out.stage_name = page.get("stage_name")
-        if out.step_count is None and page.get("behaviour") in ("Behavior1", "Behavior2"):
+        running = BY_KIND.get(page.get("behaviour"))  # type: ignore[arg-type]
+        if out.step_count is None and running is not None and running.behavior is not None:
             out.step_count = page.get("step_count")
         if out.heading_deg is None:
             out.heading_deg = page.get("heading_deg")
@@ -171,8 +169,6 @@ class JausLink:
     # -- commanding -----------------------------------------------------------------------------------
     def perform(self, command: str, **params: Any) -> dict[str, Any]:
         """One ``ipd send`` command; the reply as ``ipd send`` prints it."""
-        from ipd.ocu.client import IPD, PD, NoReply
-
         jc, ocu = self.jc, self.client
         simple = {
             "standby": jc.Standby,
@@ -188,30 +184,13 @@ class JausLink:
                 if command == "emergency":
                     return ocu.command(jc.SetEmergency(emergency_code=1), IPD, take_control=False)
                 if command == "set-behavior":
-                    s: Stairs = params["stairs"]
-                    message = jc.SetBehavior(
-                        behavior=params["behavior"],
-                        presence_vector=0b10111,  # parameters 1, 2, 3 and 5 (table 3-6)
-                        parameter_1=s.rise_in,
-                        parameter_2=s.run_in,
-                        parameter_3=s.steps,
-                        parameter_5=s.heading_deg,
-                    )
+                    message = set_behavior_message(params["behavior"], params["stairs"])
                     return ocu.command(message, IPD)
                 if command == "set-aux":
-                    pv, values = 0, {}
-                    for bit, k, key in ((4, 5, "front_deg"), (5, 6, "rear_deg")):
-                        if params.get(key) is not None:
-                            pv |= 1 << bit
-                            values[f"aux_actuator_{k}"] = math.radians(params[key])
-                    return ocu.command(jc.SetAuxiliaryActuators(presence_vector=pv, **values), IPD)
+                    message = set_aux_message(params.get("front_deg"), params.get("rear_deg"))
+                    return ocu.command(message, IPD)
                 if command == "wrench":
-                    message = jc.SetWrenchEffort(
-                        presence_vector=0b100001,
-                        propulsive_linear_x=params.get("linear", 0.0),
-                        propulsive_rotational_z=params.get("turn", 0.0),
-                    )
-                    return ocu.command(message, PD)
+                    return ocu.command(wrench_message(params.get("linear", 0.0), params.get("turn", 0.0)), PD)
         except NoReply as exc:
             return {"message": command, "error": str(exc)}
         except OSError as exc:
@@ -340,7 +319,7 @@ class OcuApp(App[int]):
     ]
 
     def __init__(
-        self, link: OcuLink, stairs: Stairs = Stairs(), poll_s: float = POLL_S, target: str = ""
+        self, link: OcuLink, stairs: StairParams = DEFAULT_STAIRS, poll_s: float = POLL_S, target: str = ""
     ) -> None:
         super().__init__()
         self.link = link
@@ -359,7 +338,7 @@ class OcuApp(App[int]):
             yield Static("steps counted: -", id="steps")
             yield Static("heading: -", id="heading")
             yield Static("flippers: -", id="flippers")
-            yield Static(f"stairs for a/d: {self.stairs}", id="stairs")
+            yield Static(f"stairs for a/d: {stairs_text(self.stairs)}", id="stairs")
         yield Static("", id="tree")
         log = RichLog(id="log", markup=False, wrap=True)
         log.can_focus = False  # the arrow keys drive the robot, they do not scroll the log
@@ -442,7 +421,7 @@ class OcuApp(App[int]):
             else:
                 self.query_one("#log", RichLog).write("descend: cancelled")
 
-        self.push_screen(ConfirmScreen(f"Descend the stairs?\n{self.stairs}"), answered)
+        self.push_screen(ConfirmScreen(f"Descend the stairs?\n{stairs_text(self.stairs)}"), answered)
 
     def action_shutdown(self) -> None:
         def answered(yes: bool | None) -> None:

@@ -79,6 +79,7 @@ _STATUS_BY_TOP = {
     "Failure": FAILURE,
     "Emergency": EMERGENCY,
 }
+STATE_NAMES = {code: name for name, code in _STATUS_BY_TOP.items()}  # status code -> RA 3.3 state
 
 
 class Lifecycle:
