@@ -189,6 +189,8 @@ def test_live_service_status_metrics_and_tree_during_a_climb(tmp_path):
                 after[("ipd_datagrams_in_total", ())] >= before[("ipd_datagrams_in_total", ())] + 2
             )  # garbage + request control
             assert after[("ipd_refused_total", ())] >= before[("ipd_refused_total", ())] + 1
+            refusal = service.status()["last_refusal"]  # the reason the NAK cannot carry (RA 3.3)
+            assert refusal["message"] == "RequestComponentControl" and "authority" in refusal["reason"]
             assert (
                 after[("ipd_tick_duration_seconds_count", ())]
                 > before[("ipd_tick_duration_seconds_count", ())]
@@ -198,5 +200,15 @@ def test_live_service_status_metrics_and_tree_during_a_climb(tmp_path):
             assert "Stair task" in dot and "#ffe27a" in dot  # a running node is amber
             live = subprocess.run([*IPD_EXE, "dot", "--live", service.http], capture_output=True, text=True)
             assert live.returncode == 0 and live.stdout.startswith("digraph")
+            assert service.status()["last_outcome"] is None
+            assert ocu.command(jc.SetEmergency(emergency_code=1), 99, take_control=False)["accepted"]
+            stopped = wait_for(lambda: (s := service.status())["last_outcome"] and s, "the outcome shown")
+            outcome = stopped["last_outcome"]
+            assert (outcome["behaviour"], outcome["result"], outcome["reason"]) == (
+                "Behavior1",
+                "EMERGENCY",
+                "Set Emergency",
+            )
+            assert stopped["last_result"] is None and stopped["state"] == "Emergency"
     finally:
         assert service.stop() == 0

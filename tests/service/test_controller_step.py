@@ -278,3 +278,84 @@ def test_the_tree_as_it_ended_is_kept_for_the_status_page_until_the_next_behavio
     assert rows[0]["status"] == "SUCCESS"  # the statuses before the halt, not py_trees' INVALID after it
     b.tick(datagram(set_behavior(1, parameter_3=3)))
     assert b.c.last_tree is None  # a new behaviour: the live tree again
+
+
+def _climb_until_ended(b: Bench, ticks: int = 3000) -> None:
+    for _ in range(ticks):
+        b.tick()
+        if b.c.running is None:
+            return
+
+
+def test_a_refusal_keeps_its_reason_for_the_operator():
+    b = Bench()
+    b.tick()
+    assert b.c.last_refusal is None
+    b.control()
+    b.tick(datagram(set_behavior(1, parameter_1=30)))
+    refusal = b.c.last_refusal
+    assert refusal["message"] == "SetBehavior" and refusal["component"] == 99
+    assert "out of range" in refusal["reason"] and refusal["t"] == pytest.approx(0.1)
+    b.tick(datagram(jc.Resume()))  # Ready already: not allowed
+    assert b.c.last_refusal["message"] == "Resume" and "not allowed" in b.c.last_refusal["reason"]
+
+
+def test_the_outcome_of_a_completed_climb():
+    b = Bench()
+    b.robot = SimulatedRobot(StairParams(7, 11, 3, 0.0), "ascend", ANDROS, seed=0)  # the flight commanded
+    b.tick()
+    b.control()
+    b.tick(datagram(set_behavior(1, parameter_3=3)))
+    _climb_until_ended(b)
+    outcome = b.c.last_outcome
+    assert outcome["result"] == "SUCCESS" and outcome["reason"] is None
+    assert (outcome["behaviour"], outcome["name"], outcome["steps"]) == ("Behavior1", "ascend", 3)
+    assert outcome["t"] == b.c.last_result["t"]
+
+
+@pytest.mark.parametrize(
+    ("stop", "result", "reason"),
+    [
+        (lambda b: b.tick(datagram(jc.SetEmergency(emergency_code=1), ack=0)), "EMERGENCY", "Set Emergency"),
+        (lambda b: b.tick(datagram(jc.Standby())), "STOPPED", "Standby"),
+        (lambda b: b.tick(datagram(set_behavior(2))), "STOPPED", "replaced by SetBehavior"),
+        (
+            lambda b: b.tick(frame_edit=lambda f: replace(f, compass_age_s=1.0)),
+            "FAILURE",
+            "sensor fault: compass",
+        ),
+    ],
+    ids=["emergency", "operator", "replaced", "sensor"],
+)
+def test_the_outcome_of_a_climb_that_was_stopped(stop, result, reason):
+    """An emergency, the operator or a fault ends the climb: the outcome says which, while
+    ``last_result`` (the trace's) keeps only climbs that completed."""
+    b = Bench()
+    b.tick()
+    b.control()
+    b.tick(datagram(set_behavior(1)))
+    for _ in range(100):
+        b.tick()
+    stop(b)
+    outcome = b.c.last_outcome
+    assert (outcome["behaviour"], outcome["result"], outcome["reason"]) == ("Behavior1", result, reason)
+    assert b.c.last_result is None
+
+
+def test_a_failed_tree_names_the_node_that_failed():
+    """A tree that fails on its own: the outcome's reason is the failing node and its feedback."""
+    b = Bench()
+    b.tick()
+    b.control()
+    b.tick(datagram(set_behavior(1)))
+
+    def stuck(frame):  # the compass stays fresh but reads 90 deg off the stairs whatever the robot does
+        return replace(frame, heading_deg=90.0)
+
+    for _ in range(3000):
+        b.tick(frame_edit=stuck)
+        if b.c.running is None:
+            break
+    outcome = b.c.last_outcome
+    assert outcome["result"] == "FAILURE" and outcome["reason"].startswith("Align platform: not aligned")
+    assert b.c.last_result["result"] == "FAILURE"
