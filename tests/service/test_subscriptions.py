@@ -64,3 +64,16 @@ def test_two_subscribers_get_distinct_instances():
     again, _ = scs.create(0.5, 99, 0x5FF2, 2.0, 0, "ocu1", "p1", "opc")
     assert a.instance_id != b.instance_id and again.instance_id == a.instance_id
     assert len(scs.snapshot()) == 2
+
+
+def test_a_report_two_components_provide_is_subscribable_on_both():
+    """Report Global Pose comes from the Global Pose Sensor (38) and the IPD (99) (README, Service)."""
+    scs = ServiceConnections(20.0, [(99, 0x4402), (38, 0x4402)])
+    for component in (99, 38):
+        confirm, sc = scs.create(
+            0.0, component, 0x4402, 5.0, 0xFF, f"ocu{component}", "127.0.0.1:5000", "raw"
+        )
+        assert confirm.response_code == SC_SUCCESSFUL and sc.component == component
+    assert scs.create(0.0, 33, 0x4402, 5.0, 0xFF, "ocu", "127.0.0.1:5000", "raw")[0].response_code == (
+        SC_COMPONENT_NOT_CAPABLE
+    )

@@ -40,7 +40,7 @@ import jaus_codec as jc
 from ipd.core.frames import STOP, ActuatorCommand, SensorFrame
 from ipd.core.perception import Perception, drive_sign
 from ipd.core.profile import ANDROS, PlatformProfile
-from ipd.service.behaviours import WRENCH_PV, running_code
+from ipd.service.behaviours import BEHAVIOURS, WRENCH_PV, running_code
 from ipd.service.endpoint import ACK, ACK_NAK_REQUIRED, NAK, Endpoint, Inbound, Outbound
 from ipd.service.lifecycle import Lifecycle
 from ipd.service.node import GLOBAL_POSE_SENSOR, IPD, PRIMITIVE_DRIVER, Node
@@ -55,13 +55,11 @@ _ATTITUDE_RMS_RAD = math.radians(1.0)  # TCM2-20 on an incline (thesis 2.3.3)
 
 # Reports a service connection may carry, by the component that provides them.
 REPORTS: tuple[tuple[int, int], ...] = (
-    (IPD, 0x4002),
-    (IPD, 0x5FF1),
-    (IPD, 0x5FF2),
-    (IPD, 0x5FF3),
-    (IPD, 0x4402),
-    (GLOBAL_POSE_SENSOR, 0x4402),
-    (PRIMITIVE_DRIVER, 0x4405),
+    (IPD, jc.ReportComponentStatus.COMMAND_CODE),
+    *((IPD, b.report_code) for b in BEHAVIOURS),  # aux actuators, behaviour 1, behaviour 2
+    (IPD, jc.ReportGlobalPose.COMMAND_CODE),
+    (GLOBAL_POSE_SENSOR, jc.ReportGlobalPose.COMMAND_CODE),
+    (PRIMITIVE_DRIVER, jc.ReportWrenchEffort.COMMAND_CODE),
 )
 
 # RA 3.3 core lifecycle commands -> the lifecycle trigger each fires.

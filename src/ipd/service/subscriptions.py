@@ -62,7 +62,7 @@ class ServiceConnections:
     def __init__(self, max_rate_hz: float, supported: Iterable[tuple[int, int]]) -> None:
         """``supported``: (component id, inform command code) pairs this node can report."""
         self.max_rate_hz = max_rate_hz
-        self.supported = dict((code, component) for component, code in supported)
+        self.supported = frozenset(supported)  # a report may come from more than one component
         self.connections: dict[tuple[int, int], ServiceConnection] = {}
 
     def create(
@@ -76,7 +76,7 @@ class ServiceConnections:
         peer: str,
         framing: str,
     ) -> tuple[Confirmation, ServiceConnection | None]:
-        if self.supported.get(command_code) != component:
+        if (component, command_code) not in self.supported:
             return Confirmation(command_code, 0, 0.0, SC_COMPONENT_NOT_CAPABLE), None
         if not rate_hz > 0:
             return Confirmation(command_code, 0, 0.0, SC_INVALID_PARAMETER), None
