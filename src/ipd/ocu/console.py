@@ -13,6 +13,7 @@ control. Every network call runs in a worker thread, so the screen never waits o
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import threading
@@ -25,6 +26,7 @@ from textual import work
 from textual.app import App, ComposeResult
 from textual.binding import Binding
 from textual.containers import Horizontal, Vertical
+from textual.css.query import NoMatches
 from textual.markup import escape
 from textual.screen import ModalScreen
 from textual.widgets import Button, Footer, Header, Input, Label, RichLog, Static
@@ -367,6 +369,10 @@ class OcuApp(App[int]):
     def show(self, t: Telemetry) -> None:
         self.telemetry = t
         self.polls += 1
+        with contextlib.suppress(NoMatches):  # a poll that returns while the app closes: no widgets
+            self._show(t)
+
+    def _show(self, t: Telemetry) -> None:
         state = t.state or "-"
         if t.error:
             state += f"  [red]({t.error})[/]"

@@ -118,7 +118,7 @@ class Lifecycle:
         return done
 
     def may(self, trigger: str) -> bool:
-        return bool(getattr(self, f"may_{trigger}")())
+        return bool(self.may_trigger(trigger))  # type: ignore[attr-defined]  # added by the machine
 
     @property
     def top(self) -> str:
