@@ -2,10 +2,12 @@
 
 Public API (documented in docs/jaus_codec.md): :class:`Address`, :class:`Header`, one frozen
 dataclass per message (see :mod:`jaus_codec.messages`), :func:`decode`, :func:`encode`, :func:`pack`,
-:func:`to_json` / :func:`from_json`, and :mod:`jaus_codec.framing` (OPC/raw UDP, large messages).
+:func:`to_json` / :func:`from_json`, and :mod:`jaus_codec.framing` (OPC/JUDP/raw UDP, large messages).
 """
 
+from jaus_codec import dynamic as _dynamic
 from jaus_codec.codec import decode, decode_header, decode_message, encode, encode_data, pack
+from jaus_codec.dynamic import *  # noqa: F403  (dynamic configuration and events)
 from jaus_codec.errors import (
     DataLengthError,
     DecodeError,
@@ -48,6 +50,7 @@ __all__ = [
     "encode_data",
     "pack",
     *sorted(BY_NAME),
+    *(name for name in _dynamic.__all__ if name not in BY_NAME),
 ]
 
 from jaus_codec import framing

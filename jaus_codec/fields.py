@@ -3,8 +3,10 @@
 A :class:`Layout` is compiled once per (message class, presence vector) into a precompiled
 ``struct.Struct`` plus a tuple of per-field conversions, so encoding and decoding do no reflection
 per call. Presence vectors follow JAUS RA 3.3 (and thesis tables 3-2, 3-4, A-2): bit k set means
-field k (in declaration order) is on the wire; bits beyond the declared fields are reserved, ignored
-on decode and refused on encode.
+field k (in declaration order) is on the wire. Bits beyond the declared fields are reserved: they say
+nothing about the data, but they are kept as received on decode and written back on encode, because
+OpenJAUS initialises every presence vector to all ones (``JAUS_*_PRESENCE_VECTOR_ALL_ON``, 0xFFFF) and
+a decode -> encode round trip of its bytes must be byte-identical.
 """
 
 from __future__ import annotations
@@ -143,13 +145,8 @@ class _Plan:
                 enc.append(f"    elif {v} > H{i}: {v} = H{i}")
                 enc.append(f"    {v} = int(({v} - B{i}) / S{i} + 0.5)")
             elif spec.kind == RAW:
-                if spec.mask is not None:
-                    dec_values.append(f"{v} & M{i}")
-                    enc.append(
-                        f"    if type({v}) is int and {v} & ~M{i}: raise _bad(N{i}, 'has reserved bits set')"
-                    )
-                else:
-                    dec_values.append(v)
+                # ``mask`` (a query's presence vector) names the defined bits; reserved ones pass through.
+                dec_values.append(v)
                 enc.append(f"    if type({v}) is not int: raise _bad(N{i}, 'must be an integer')")
             elif spec.kind == ENUM:
                 dec_values.append(v)
@@ -188,6 +185,8 @@ class Layout:
         self.names = tuple(f.name for f in fields)
         self.presence = presence
         self.mask = (1 << len(fields)) - 1 if presence else 0
+        #: Largest presence vector the wire type holds (reserved bits included).
+        self.pv_max = (1 << (8 * struct.calcsize("<" + presence))) - 1 if presence else 0
         self._plans: dict[int, _Plan] = {}
         self._fixed = None if presence else _Plan(fields, "")
         self._presence_of = self._compile_presence()
@@ -198,6 +197,10 @@ class Layout:
             present = tuple(f for bit, f in enumerate(self.fields) if pv >> bit & 1)
             plan = self._plans[pv] = _Plan(present, self.presence or "")
         return plan
+
+    def present(self, pv: int) -> tuple[str, ...]:
+        """Names of the fields a presence vector puts on the wire (reserved bits say nothing)."""
+        return tuple(name for bit, name in enumerate(self.names) if pv >> bit & 1)
 
     def presence_of(self, values: dict[str, object]) -> int:
         """Presence vector of the fields that are not None."""
@@ -216,11 +219,14 @@ class Layout:
         if self.presence:
             if size < 2:
                 raise DataLengthError(f"{size} data bytes: no room for the presence vector")
-            pv = (data[offset] | data[offset + 1] << 8) & self.mask
+            received = data[offset] | data[offset + 1] << 8
+            pv = received & self.mask
             plan = self._plans.get(pv) or self.plan(pv)
             if size != plan.size:
-                raise DataLengthError(f"presence vector 0x{pv:04X} needs {plan.size} data bytes, got {size}")
-            out["presence_vector"] = pv
+                raise DataLengthError(
+                    f"presence vector 0x{received:04X} needs {plan.size} data bytes, got {size}"
+                )
+            out["presence_vector"] = received  # as received, reserved bits included
         else:
             plan = self._fixed  # type: ignore[assignment]
             if size != plan.size:
@@ -233,9 +239,10 @@ class Layout:
         if self.presence:
             if pv is None:
                 pv = self._presence_of(values)
-            elif type(pv) is not int or pv < 0 or pv & ~self.mask:
-                raise EncodeError(f"presence_vector {pv!r}: only bits 0x{self.mask:X} are defined")
-            plan = self._plans.get(pv) or self.plan(pv)
+            elif type(pv) is not int or not 0 <= pv <= self.pv_max:
+                raise EncodeError(f"presence_vector {pv!r}: must be an integer 0..0x{self.pv_max:X}")
+            defined = pv & self.mask
+            plan = self._plans.get(defined) or self.plan(defined)
         else:
             plan = self._fixed  # type: ignore[assignment]
         try:

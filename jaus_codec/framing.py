@@ -1,7 +1,16 @@
 """UDP transport framing (port 3794) and large-message split/reassembly.
 
-Two framings on the same port: OpenJAUS's OPC form (``JausOpcUdpInterface``: the 8 ASCII bytes
-``JAUS01.0`` then one JAUS message) and raw JAUS messages. Large messages follow OpenJAUS
+Three framings on the same port, told apart by their first bytes:
+
+* OPC (OpenJAUS ``JausOpcUdpInterface``): the 8 ASCII bytes ``JAUS01.0``, then one JAUS message;
+* JUDP (AS5669, OpenJAUS ``JudpInterface``): a version byte 1, then per message a 4-byte header
+  (byte header number, byte ``length << 6 | flags`` for header compression, big-endian unsigned
+  short message length), then the message. OpenJAUS sends one uncompressed message per datagram
+  (header number 0, flags 0) and cannot receive compressed ones; the same holds here;
+* raw: the JAUS message alone.
+
+A raw message cannot begin with ``JAUS`` (its version bits would be 1) nor with ``01 00`` (byte 1
+holds its version, 2): so the prefix decides, and nothing is guessed. Large messages follow OpenJAUS
 ``LargeMessageHandler.c``: data over 4080 bytes is sent as packets of 4080 bytes (the last one the
 rest), sequence numbers 0, 1, 2, ..., data flag 1 (first), 2 (normal) and 8 (last); the receiver keys a
 set by command code and source, restarts it on a first packet, drops duplicates of normal packets,
@@ -32,32 +41,74 @@ from jaus_codec.messages import Message
 
 UDP_PORT = 3794
 OPC_PREFIX = b"JAUS01.0"
+JUDP_VERSION = 1  # JudpInterface.h JUDP_VERSION_NUMBER, per AS5669 v1.0
+JUDP_MESSAGE_HEADER_SIZE = 4  # JUDP_PER_MESSAGE_HEADER_SIZE_BYTES
 MAX_SEQUENCE_NUMBER = 0xFFFF
+#: JAUS multicast group of OpenJAUS subsystem interfaces (OPC and JUDP, AS5669), on UDP_PORT.
+MULTICAST_GROUP = "224.1.0.1"
 
 
 class Framing(enum.StrEnum):
     """How a datagram carries its message."""
 
     OPC = "opc"
+    JUDP = "judp"
     RAW = "raw"
 
 
-def unwrap(datagram: bytes) -> tuple[Framing, bytes]:
-    """``(framing, message bytes)`` of a UDP datagram. A raw message cannot start with ``JAUS``
-    (its properties would say version 1), so the prefix tells the two apart."""
+def unwrap_all(datagram: bytes) -> tuple[Framing, list[bytes]]:
+    """``(framing, messages)`` of a UDP datagram: one message for OPC and raw, one or more for JUDP.
+
+    Raises :class:`FramingError` for an empty datagram or payload, a JUDP per-message header whose
+    length disagrees with the bytes present, or a header-compressed JUDP message.
+    """
+    datagram = bytes(datagram)
     if datagram[:8] == OPC_PREFIX:
         if len(datagram) == len(OPC_PREFIX):
             raise FramingError("OPC datagram with no message after JAUS01.0")
-        return Framing.OPC, bytes(datagram[8:])
+        return Framing.OPC, [datagram[8:]]
     if not datagram:
         raise FramingError("empty datagram")
-    return Framing.RAW, bytes(datagram)
+    if datagram[0] == JUDP_VERSION and len(datagram) > 1 and datagram[1] & 0x3F != 2:
+        messages = []
+        offset = 1
+        while offset < len(datagram):
+            if offset + JUDP_MESSAGE_HEADER_SIZE > len(datagram):
+                raise FramingError("JUDP datagram ends inside a per-message header")
+            number, flags = datagram[offset], datagram[offset + 1] & 0x03
+            length = datagram[offset + 2] << 8 | datagram[offset + 3]  # big-endian, unlike JAUS
+            if number or flags:
+                raise FramingError("JUDP header compression is not supported (nor by OpenJAUS 3.3)")
+            start = offset + JUDP_MESSAGE_HEADER_SIZE
+            if length == 0 or start + length > len(datagram):
+                raise FramingError(f"JUDP message length {length} but {len(datagram) - start} bytes follow")
+            messages.append(datagram[start : start + length])
+            offset = start + length
+        if not messages:
+            raise FramingError("JUDP datagram with no message")
+        return Framing.JUDP, messages
+    return Framing.RAW, [datagram]
+
+
+def unwrap(datagram: bytes) -> tuple[Framing, bytes]:
+    """``(framing, message bytes)`` of a datagram carrying one message (see :func:`unwrap_all`)."""
+    framing, messages = unwrap_all(datagram)
+    if len(messages) != 1:
+        raise FramingError(f"{len(messages)} messages in one JUDP datagram; use unwrap_all")
+    return framing, messages[0]
 
 
 def wrap(message: bytes, framing: Framing | str = Framing.OPC) -> bytes:
-    """The datagram carrying ``message`` in ``framing``."""
+    """The datagram carrying ``message`` in ``framing`` (JUDP: uncompressed, as OpenJAUS sends)."""
     framing = Framing(framing)
-    return OPC_PREFIX + bytes(message) if framing is Framing.OPC else bytes(message)
+    message = bytes(message)
+    if framing is Framing.OPC:
+        return OPC_PREFIX + message
+    if framing is Framing.JUDP:
+        if len(message) > 0xFFFF:
+            raise EncodeError(f"{len(message)} bytes do not fit a JUDP message length")
+        return bytes((JUDP_VERSION, 0, 0, len(message) >> 8, len(message) & 0xFF)) + message
+    return message
 
 
 def split(header: Header, data: bytes) -> list[bytes]:

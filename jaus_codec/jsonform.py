@@ -7,6 +7,7 @@ On encode, header keys may be left out (priority 6, version 2, addresses 0, data
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 from jaus_codec.errors import EncodeError
@@ -51,10 +52,21 @@ def fields_to_json(message: Message) -> dict[str, Any]:
     for name, value in message.__dict__.items():
         if value is None or (isinstance(message, Unknown) and name == "command_code"):
             continue
-        if isinstance(value, TimeStamp):
-            value = {key: getattr(value, key) for key in TIME_KEYS}
-        out[name] = value
+        out[name] = _jsonable(value)
     return out
+
+
+def _jsonable(value: Any) -> Any:
+    """Nested values of the structured messages: dataclasses as objects, tuples as lists, bytes as hex."""
+    if isinstance(value, TimeStamp):
+        return {key: getattr(value, key) for key in TIME_KEYS}
+    if isinstance(value, (bytes, bytearray)):
+        return bytes(value).hex()
+    if isinstance(value, tuple):
+        return [_jsonable(v) for v in value]
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {f.name: _jsonable(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    return value
 
 
 def to_json(header: Header, message: Message) -> dict[str, Any]:
@@ -130,4 +142,7 @@ def from_json(obj: object) -> tuple[Header, Message]:
         if bad:
             raise EncodeError(f"time_stamp: unknown keys {sorted(bad)}")
         fields["time_stamp"] = TimeStamp(**stamp)
-    return header, cls(**fields)
+    try:
+        return header, cls(**cls.fields_from_json(fields))
+    except TypeError as exc:
+        raise EncodeError(f"{name}: {exc}") from None

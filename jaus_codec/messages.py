@@ -2,7 +2,9 @@
 
 Field names are those of issue 2's JSON form; values are in engineering units (percent, radians,
 degrees, metres, hertz). Optional fields are ``None`` when absent; ``presence_vector`` None means
-"compute it from the fields that are not None" when encoding. Wire layouts follow OpenJAUS 3.3
+"compute it from the fields that are not None" when encoding, and holds the vector as received
+(reserved bits included) after decoding. The dynamic-configuration and event messages, whose layouts
+are lists, live in :mod:`jaus_codec.dynamic`. Wire layouts follow OpenJAUS 3.3
 (``libjaus/src/message/...``) for the standard messages and thesis tables 3-2..3-5 for the IPD's own.
 """
 
@@ -38,6 +40,22 @@ class Message:
     def values(self) -> dict[str, object]:
         """Field name -> value (the dataclass fields)."""
         return dict(self.__dict__)
+
+    def present(self) -> tuple[str, ...]:
+        """Names of the optional fields on the wire: those the presence vector's defined bits name
+        (reserved bits, which OpenJAUS sets, say nothing); every field for a fixed layout."""
+        layout = self.LAYOUT
+        if not layout.presence:
+            return layout.names
+        pv = self.__dict__.get("presence_vector")
+        if pv is None:
+            return tuple(name for name in layout.names if self.__dict__.get(name) is not None)
+        return layout.present(pv)
+
+    @classmethod
+    def fields_from_json(cls, fields: dict[str, object]) -> dict[str, object]:
+        """Constructor arguments from the JSON form's ``fields`` (structured messages convert theirs)."""
+        return fields
 
     def pack_data(self) -> bytes:
         """The encoded data buffer (what follows the 16-byte header)."""

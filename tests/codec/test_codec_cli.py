@@ -50,7 +50,7 @@ def test_encode_then_decode() -> None:
 def test_decode_reads_stdin_and_reports_bad_lines() -> None:
     good = jc.encode(jc.SetBehavior(behavior=2, parameter_3=12, parameter_5=45.0)).hex()
     opc = (b"JAUS01.0" + jc.encode(jc.Standby())).hex()
-    unknown = (jc.Header(command_code=0x4B00, data_size=2).pack() + b"\xab\xcd").hex()
+    unknown = (jc.Header(command_code=0xD000, data_size=2).pack() + b"\xab\xcd").hex()
     lines = [good, "not hex", "0602", opc, unknown, ""]
     result = _run("decode", stdin="\n".join(lines) + "\n")
     assert result.returncode == 2

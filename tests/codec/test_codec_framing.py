@@ -1,4 +1,4 @@
-"""OPC / raw UDP framing and large-message split and reassembly (OpenJAUS LargeMessageHandler rules)."""
+"""OPC, JUDP and raw UDP framing, large-message split and reassembly (OpenJAUS LargeMessageHandler)."""
 
 from __future__ import annotations
 
@@ -23,9 +23,32 @@ def test_opc_and_raw_framing() -> None:
         framing.unwrap(b"")
 
 
+def test_judp_framing_as_openjaus_sends_it() -> None:
+    # JudpInterface::sendUncompressedMessage: version 1, header number 0, (length << 6 | flags) 0,
+    # the message length big-endian, then the message.
+    wire = jc.encode(jc.ReportHeartbeatPulse(), destination=DST, source=SRC)
+    datagram = framing.wrap(wire, "judp")
+    assert datagram == bytes([1, 0, 0, 0, 16]) + wire
+    assert framing.unwrap(datagram) == (framing.Framing.JUDP, wire)
+    two = datagram + bytes([0, 0, 0, 16]) + wire  # AS5669 allows several messages a datagram
+    assert framing.unwrap_all(two) == (framing.Framing.JUDP, [wire, wire])
+    with pytest.raises(jc.FramingError):
+        framing.unwrap(two)
+    for bad in (datagram[:-1], datagram[:4], bytes([1, 0, 1, 0, 16]) + wire, bytes([1, 0, 0, 0, 0])):
+        with pytest.raises(jc.FramingError):
+            framing.unwrap(bad)
+
+
+def test_raw_priority_one_is_not_judp() -> None:
+    # A raw message of priority 1 also starts with byte 1, but its byte 1 holds version 2.
+    wire = jc.encode(jc.Standby(), destination=DST, source=SRC, priority=1)
+    assert wire[0] == 1
+    assert framing.unwrap(wire) == (framing.Framing.RAW, wire)
+
+
 def _large(size: int) -> tuple[jc.Header, bytes]:
     data = bytes(i * 7 % 251 for i in range(size))
-    return jc.Header(command_code=0x4B00, source=SRC, destination=DST), data
+    return jc.Header(command_code=0xD000, source=SRC, destination=DST), data
 
 
 def test_split_follows_the_reference() -> None:
@@ -83,7 +106,7 @@ def test_single_packets_pass_straight_through() -> None:
 def test_bounded_memory() -> None:
     r = framing.Reassembler(max_sets=2, max_set_bytes=5000)
     for component in range(3):
-        header = jc.Header(command_code=0x4B00, source=jc.Address(1, 1, component, 1))
+        header = jc.Header(command_code=0xD000, source=jc.Address(1, 1, component, 1))
         r.feed(framing.split(header, bytes(9000))[0])
     assert r.pending() == 2 and r.dropped == 1
     header, _data = _large(12000)
@@ -93,7 +116,7 @@ def test_bounded_memory() -> None:
 
 
 def test_encode_packets_for_large_unknown() -> None:
-    packets = framing.encode_packets(jc.Unknown(command_code=0x4B00, data=bytes(5000)), source=SRC)
+    packets = framing.encode_packets(jc.Unknown(command_code=0xD000, data=bytes(5000)), source=SRC)
     assert len(packets) == 2
     with pytest.raises(jc.EncodeError):
-        jc.encode(jc.Unknown(command_code=0x4B00, data=bytes(5000)))
+        jc.encode(jc.Unknown(command_code=0xD000, data=bytes(5000)))

@@ -177,11 +177,28 @@ def test_aux_actuators_andros_tracks() -> None:
     assert data == struct.pack("<Hhh", 0x30, 16384, -16383)
 
 
-def test_reserved_presence_bits_ignored_on_decode() -> None:
+def test_reserved_presence_bits_kept_on_decode_and_written_back() -> None:
     wire = bytearray(jc.encode(jc.SetWrenchEffort(propulsive_linear_x=10.0)))
     wire[17] |= 0xF0  # bits 12-15 of the Set Wrench Effort presence vector are reserved
-    _, message = jc.decode(bytes(wire))
-    assert message.presence_vector == 1
+    header, message = jc.decode(bytes(wire))
+    assert message.presence_vector == 0xF001  # as received
+    assert message.present() == ("propulsive_linear_x",)  # reserved bits name no field
+    assert jc.pack(header, message) == bytes(wire)
+
+
+def test_openjaus_all_ones_presence_vector_round_trips() -> None:
+    # OpenJAUS initialises presence vectors to JAUS_SHORT_PRESENCE_VECTOR_ALL_ON (0xFFFF): all 12
+    # wrench fields follow (6 shorts, 6 bytes), bits 12-15 are reserved. (Non-negative values: a
+    # negative scaled value moves one LSB toward zero, as libjaus moves its own.)
+    data = b"\xff\xff" + struct.pack("<6h", 1, 2, 3, 0, 5, 32767) + bytes([0, 1, 2, 253, 254, 255])
+    wire = jc.Header(command_code=0x0405, data_size=len(data), destination=PD).pack() + data
+    header, message = jc.decode(wire)
+    assert message.presence_vector == 0xFFFF and len(message.present()) == 12
+    assert message.propulsive_rotational_z == pytest.approx(100.0, abs=200 / 65534)
+    assert jc.pack(header, message) == wire
+    query = jc.Header(command_code=0x2402, data_size=2).pack() + b"\xff\xff"  # Query Global Pose, all on
+    header, message = jc.decode(query)
+    assert message.presence_vector == 0xFFFF and jc.pack(header, message) == query
 
 
 def test_core_messages_layouts() -> None:
@@ -237,9 +254,9 @@ def test_strict_data_errors() -> None:
 
 
 def test_unknown_code_keeps_its_bytes() -> None:
-    wire = jc.Header(command_code=0x4B00, data_size=3, source=PD).pack() + b"abc"
+    wire = jc.Header(command_code=0xD000, data_size=3, source=PD).pack() + b"abc"
     header, message = jc.decode(wire)
-    assert isinstance(message, jc.Unknown) and message.data == b"abc" and message.command_code == 0x4B00
+    assert isinstance(message, jc.Unknown) and message.data == b"abc" and message.command_code == 0xD000
     assert jc.pack(header, message) == wire
 
 
@@ -249,7 +266,7 @@ def test_encode_validates() -> None:
     with pytest.raises(jc.EncodeError):
         jc.encode(jc.SetWrenchEffort(presence_vector=1))  # field 1 flagged present but None
     with pytest.raises(jc.EncodeError):
-        jc.encode(jc.SetWrenchEffort(presence_vector=0x1000))  # reserved bit
+        jc.encode(jc.SetWrenchEffort(presence_vector=0x10000))  # wider than the unsigned short
     with pytest.raises(jc.EncodeError):
         jc.encode(jc.ConfirmComponentControl(response_code=9))
     with pytest.raises(jc.EncodeError):

@@ -10,6 +10,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import jaus_codec as jc
+from jaus_codec import dynamic as dyn
 from jaus_codec.fields import ENUM, FLOAT, RAW, SCALED, FieldSpec
 from jaus_codec.messages import BY_NAME, _Behavior
 
@@ -49,7 +50,69 @@ def _value(spec: FieldSpec) -> st.SearchStrategy:
     return stamps
 
 
+_byte = st.integers(0, 255)
+_node_configs = st.lists(
+    st.builds(
+        dyn.NodeConfiguration,
+        _byte,
+        st.lists(st.builds(dyn.ComponentInstance, _byte, _byte), max_size=4).map(tuple),
+    ),
+    max_size=3,
+).map(tuple)
+_service_messages = st.lists(
+    st.builds(dyn.ServiceMessage, st.integers(0, 0xFFFF), st.integers(0, 0xFFFFFFFF)), max_size=4
+).map(tuple)
+_limits = st.sampled_from(sorted(dyn.EVENT_LIMIT_SIZES)).flatmap(
+    lambda kind: st.builds(
+        dyn.EventLimit,
+        st.just(kind),
+        st.binary(min_size=dyn.EVENT_LIMIT_SIZES[kind], max_size=dyn.EVENT_LIMIT_SIZES[kind]),
+    )
+)
+_rates = st.integers(0, 0xFFFF).map(lambda raw: raw * 1092.0 / 65535)
+_ident = st.text(alphabet="ABCDEFGHIJKLMNOPQRSTUVWXYZ abcdefghijklmnopqrstuvwxyz0123456789-_.", max_size=79)
+STRUCTURED: dict[type, st.SearchStrategy] = {
+    dyn.QueryIdentification: st.builds(dyn.QueryIdentification, _byte),
+    dyn.ReportIdentification: st.builds(
+        dyn.ReportIdentification, _byte, _byte, st.integers(0, 0xFFFF), _ident
+    ),
+    dyn.QueryConfiguration: st.builds(dyn.QueryConfiguration, _byte),
+    dyn.ReportConfiguration: st.builds(dyn.ReportConfiguration, _node_configs),
+    dyn.QueryServices: st.just(dyn.QueryServices()),
+    dyn.ReportServices: st.builds(
+        dyn.ReportServices,
+        st.lists(
+            st.builds(dyn.Service, st.integers(0, 0xFFFF), _service_messages, _service_messages), max_size=3
+        ).map(tuple),
+    ),
+    dyn.CreateEvent: st.builds(
+        dyn.CreateEvent,
+        presence_vector=st.none(),
+        request_id=_byte,
+        report_message_code=st.integers(0, 0xFFFF),
+        event_type=_byte,
+        event_boundary=st.none() | _byte,
+        limit_data_field=st.none() | _byte,
+        lower_limit=st.none() | _limits,
+        upper_limit=st.none() | _limits,
+        state_limit=st.none() | _limits,
+        requested_minimum_rate_hz=st.none() | _rates,
+        requested_update_rate_hz=st.none() | _rates,
+        query_message=st.none() | st.binary(max_size=16),
+    ),
+    dyn.ConfirmEventRequest: st.builds(
+        dyn.ConfirmEventRequest, st.none(), _byte, st.integers(0, 0xFFFF), _byte, st.none() | _rates, _byte
+    ),
+    dyn.CancelEvent: st.builds(
+        dyn.CancelEvent, st.none(), _byte, st.none() | st.integers(0, 0xFFFF), st.none() | _byte
+    ),
+    dyn.Event: st.builds(dyn.Event, _byte, st.integers(0, 0xFFFF), _byte, st.binary(max_size=32)),
+}
+
+
 def _message(cls: type[jc.Message]) -> st.SearchStrategy:
+    if cls in STRUCTURED:
+        return STRUCTURED[cls]
     layout = cls.LAYOUT
     kwargs: dict[str, st.SearchStrategy] = {}
     for spec in layout.fields:
@@ -61,7 +124,7 @@ def _message(cls: type[jc.Message]) -> st.SearchStrategy:
         kwargs["behavior"] = st.integers(1, 8)
     if cls is jc.Unknown:
         return st.builds(
-            jc.Unknown, command_code=st.sampled_from([0x4B00, 0x0406, 0xD000]), data=st.binary(max_size=64)
+            jc.Unknown, command_code=st.sampled_from([0x4B02, 0x0406, 0xD000]), data=st.binary(max_size=64)
         )
     if cls.__name__.startswith("Query") and "presence_vector" in cls.FIELD_NAMES:
         mask = layout.fields[0].mask
@@ -73,6 +136,12 @@ def _check_round_trip(message: jc.Message, wire: bytes) -> None:
     header, decoded = jc.decode(wire)
     assert type(decoded) is type(message)
     assert header.command_code == message.command_code_of()
+    if type(message) in STRUCTURED:  # lists and nested messages: the bytes are the check
+        assert jc.pack(header, decoded) == wire
+        for name, given_value in message.__dict__.items():
+            if name != "presence_vector" and not name.endswith("_hz"):
+                assert decoded.__dict__[name] == given_value
+        return
     specs = {spec.name: spec for spec in message.LAYOUT.fields}
     for name, given_value in message.__dict__.items():
         got = decoded.__dict__[name]
@@ -106,6 +175,8 @@ def test_every_registered_code_has_a_class() -> None:
     expected = set(range(0x0001, 0x0011)) | {0x2001, 0x4001, 0x2002, 0x4002, 0x200D, 0x400D, 0x2202, 0x4202}
     expected |= {0x0405, 0x2405, 0x4405, 0x2402, 0x4402}
     expected |= set(range(0x1FF1, 0x1FFA)) | set(range(0x3FF1, 0x3FFA)) | set(range(0x5FF1, 0x5FFA))
+    expected |= {0x2B00, 0x4B00, 0x2B01, 0x4B01, 0x2B03, 0x4B03}  # dynamic configuration
+    expected |= {0x01F0, 0x01F2, 0x01F3, 0x41F1}  # events: create, cancel, confirm, event
     assert codes == expected
 
 
@@ -149,7 +220,7 @@ def _only_decode_errors(blob: bytes) -> None:
     with contextlib.suppress(jc.DecodeError):
         jc.decode(blob)
     with contextlib.suppress(jc.DecodeError):
-        jc.framing.unwrap(blob)
+        jc.framing.unwrap_all(blob)
     with contextlib.suppress(jc.DecodeError):
         jc.framing.Reassembler().feed(blob)
 
