@@ -65,7 +65,24 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--http", metavar="HOST:PORT", default=None, help="the live status page (default 127.0.0.1:8080)"
     )
     http.add_argument("--no-http", action="store_true", help="serve no status page")
+    p.add_argument(
+        "--peer",
+        action="append",
+        default=[],
+        metavar="[judp://|opc://]HOST:PORT",
+        help="a JAUS node manager to send heartbeats to, besides the config's [jaus] peers (repeatable)",
+    )
     p.add_argument("--max-ticks", type=int, default=None, help=argparse.SUPPRESS)
+
+
+def _is_loopback(host: str) -> bool:
+    """A loopback bind (the default) has no multicast."""
+    import ipaddress
+
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return host == "localhost"
 
 
 def _dropouts(specs: list[str]) -> list[Any]:
@@ -100,6 +117,7 @@ def _real_hardware(config: ServiceConfig) -> Any:
 def run(args: argparse.Namespace) -> int:
     from ipd.core.profile import ANDROS
     from ipd.service.controller import Controller
+    from ipd.service.discovery import DiscoveryConfig, Identity, parse_peers
     from ipd.service.node import IPD
     from ipd.service.server import Service, ServiceOptions, configure_logging
     from ipd.service.trace import DEFAULT_MAX_BYTES, TraceWriter
@@ -161,7 +179,19 @@ def run(args: argparse.Namespace) -> int:
     address = Address(
         config.subsystem if config else 1, config.node if config else 1, IPD, config.instance if config else 1
     )
-    controller = Controller(profile, address, halt_controller=args.controller)
+    try:
+        peers = (*(config.peers if config else ()), *parse_peers(args.peer))
+    except ValueError as exc:
+        raise UsageError(f"--peer: {exc}") from None
+    discovery = DiscoveryConfig(
+        identity=config.identity if config else Identity(),
+        peers=peers,
+        multicast=not _is_loopback(host),
+    )
+    allow = config.allow if config else None
+    controller = Controller(
+        profile, address, halt_controller=args.controller, discovery=discovery, allow=allow
+    )
 
     log_file = None
     if args.log:
@@ -185,6 +215,8 @@ def run(args: argparse.Namespace) -> int:
                     "address": str(address),
                     "controller": args.controller,
                     "virtual_time": config is None,
+                    "discovery": discovery.to_json(),
+                    **({"allow": allow.to_json()} if allow is not None else {}),
                     **world,
                 },
                 max_bytes=max_bytes,

@@ -31,7 +31,9 @@ from ipd.core.calibration import dwt_angle_deg, gp2d12_distance_in
 from ipd.core.frames import NEVER, STOP, ActuatorCommand, SensorFrame
 from ipd.core.profile import ANDROS, PROFILES, PlatformProfile
 from ipd.core.stair_geometry import StairParams
+from ipd.service.access import AllowList
 from ipd.service.controller import Controller, Inbound
+from ipd.service.discovery import DiscoveryConfig
 from ipd.service.trace import (
     TraceError,
     TreeView,
@@ -215,11 +217,18 @@ def controller_for(header: dict[str, Any]) -> Controller:
         address = Address(*(int(x) for x in str(header.get("address", "1.1.99.1")).split(".")))
     except (TypeError, ValueError):
         raise TraceError(f"trace header address {header.get('address')!r} is not S.N.C.I") from None
+    try:  # traces recorded before discovery have neither key: the controller then sends nothing unasked
+        discovery = DiscoveryConfig.from_json(header["discovery"]) if "discovery" in header else None
+        allow = AllowList.parse(header["allow"]) if "allow" in header else None
+    except (TypeError, ValueError, AttributeError) as exc:
+        raise TraceError(f"trace header discovery/allow: {exc}") from None
     return Controller(
         profile_of(header),
         address,
         halt_controller=str(header.get("controller", "predictive")),
         authority=int(header.get("authority", 0)),
+        discovery=discovery,
+        allow=allow,
     )
 
 

@@ -48,6 +48,7 @@ class MetricsSnapshot:
     late_ticks: int = 0
     datagrams_in: int = 0
     refused: int = 0
+    not_allowed: int = 0  # commands and control requests from senders off the [jaus] allow list
     dropped: dict[str, int] = field(default_factory=dict)  # reason -> count
 
 
@@ -161,6 +162,7 @@ class ServiceStatus:
             late_ticks=s.late_ticks,
             datagrams_in=inbox.received if inbox is not None else 0,
             refused=int(c.counters.get("refused", 0)),
+            not_allowed=int(c.counters.get("not_allowed", 0)),
             dropped=dropped,
         )
 
@@ -192,6 +194,11 @@ class ServiceCollector:
         yield CounterMetricFamily("ipd_datagrams_in", "UDP datagrams received by the node", m.datagrams_in)
         yield CounterMetricFamily(
             "ipd_refused", "Commands refused (not in control, bad parameters, state)", m.refused
+        )
+        yield CounterMetricFamily(
+            "ipd_not_allowed",
+            "Commands and control requests refused: the sender is not on the [jaus] allow list",
+            m.not_allowed,
         )
         dropped = CounterMetricFamily(
             "ipd_dropped", "Datagrams and messages dropped, by reason", labels=["reason"]

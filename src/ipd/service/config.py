@@ -16,6 +16,12 @@ ignored. Example (also in the README)::
     subsystem = 1
     node = 1
     instance = 1
+    subsystem_name = "Andros"       # Report Identification (subsystem); node_name: the node's
+    peers = ["192.168.1.20:3794"]   # heartbeats go here too (judp://HOST:PORT for JUDP only)
+    allow = ["192.168.1.0/24", 2]   # who may command: IP networks, JAUS subsystem IDs
+
+    [jaus.component_names]           # Report Identification (component), by role
+    ipd = "Intelligent Primitive Driver"
 
     [trace]
     path = "/var/log/ipd/trace.jsonl"
@@ -25,11 +31,14 @@ ignored. Example (also in the README)::
 from __future__ import annotations
 
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from ipd.core.profile import PROFILES, PlatformProfile
+from ipd.service.access import AllowList
+from ipd.service.discovery import DEFAULT_COMPONENT_NAMES, NODE_MANAGER, Identity, Peer, parse_peers
+from ipd.service.node import GLOBAL_POSE_SENSOR, IPD, PRIMITIVE_DRIVER
 
 DEFAULT_BIND = "127.0.0.1:3794"
 
@@ -55,11 +64,31 @@ class ServiceConfig:
     instance: int = 1
     trace_path: str | None = None
     trace_max_bytes: int | None = None
+    identity: Identity = field(default_factory=Identity)
+    peers: tuple[Peer, ...] = ()
+    allow: AllowList | None = None
 
 
 _TOP = {"profile", "serial", "jaus", "trace"}
 _SERIAL = {"compass", "sensor_board", "andros"}
-_JAUS = {"bind", "subsystem", "node", "instance"}
+_JAUS = {
+    "bind",
+    "subsystem",
+    "node",
+    "instance",
+    "subsystem_name",
+    "node_name",
+    "component_names",
+    "peers",
+    "allow",
+}
+#: ``[jaus.component_names]`` keys: the roles of the node's components.
+ROLES = {
+    "node_manager": NODE_MANAGER,
+    "primitive_driver": PRIMITIVE_DRIVER,
+    "global_pose_sensor": GLOBAL_POSE_SENSOR,
+    "ipd": IPD,
+}
 _TRACE = {"path", "max_bytes"}
 
 
@@ -125,6 +154,7 @@ def load_config(path: str | Path) -> ServiceConfig:
         parse_host_port(bind if isinstance(bind, str) else "")
     except ValueError as exc:
         raise ConfigError(f"{where}: jaus.bind: {exc}") from None
+    identity, peers, allow = _discovery(jaus, where)
     trace = _table(data, "trace", _TRACE, where)
     trace_path = trace.get("path")
     if trace_path is not None and (not isinstance(trace_path, str) or not trace_path):
@@ -141,4 +171,46 @@ def load_config(path: str | Path) -> ServiceConfig:
         instance=_byte(jaus.get("instance", 1), "instance", where),
         trace_path=trace_path,
         trace_max_bytes=max_bytes,
+        identity=identity,
+        peers=peers,
+        allow=allow,
     )
+
+
+def _name(value: Any, key: str, where: str) -> str:
+    # Report Identification holds 79 ASCII characters (OpenJAUS JAUS_IDENTIFICATION_LENGTH_BYTES - 1).
+    if not isinstance(value, str) or not value or len(value) > 79 or not value.isascii() or "\0" in value:
+        raise ConfigError(f"{where}: jaus.{key} must be 1..79 ASCII characters")
+    return value
+
+
+def _discovery(jaus: dict[str, Any], where: str) -> tuple[Identity, tuple[Peer, ...], AllowList | None]:
+    names = jaus.get("component_names", {})
+    if not isinstance(names, dict):
+        raise ConfigError(f"{where}: [jaus.component_names] must be a table")
+    components = dict(DEFAULT_COMPONENT_NAMES)
+    for role, value in names.items():
+        if role not in ROLES:
+            raise ConfigError(f"{where}: unknown key jaus.component_names.{role} (roles: {', '.join(ROLES)})")
+        components[ROLES[role]] = _name(value, f"component_names.{role}", where)
+    identity = Identity(
+        _name(jaus.get("subsystem_name", "Andros"), "subsystem_name", where),
+        _name(jaus.get("node_name", "IPD node"), "node_name", where),
+        components,
+    )
+    peers = jaus.get("peers", [])
+    if not isinstance(peers, list) or not all(isinstance(p, str) for p in peers):
+        raise ConfigError(f'{where}: jaus.peers must be a list of "HOST:PORT" strings')
+    try:
+        parsed = parse_peers(peers)
+    except ValueError as exc:
+        raise ConfigError(f"{where}: jaus.peers: {exc}") from None
+    allow = None
+    if "allow" in jaus:
+        if not isinstance(jaus["allow"], list):
+            raise ConfigError(f"{where}: jaus.allow must be a list of IP networks and subsystem IDs")
+        try:
+            allow = AllowList.parse(jaus["allow"])
+        except ValueError as exc:
+            raise ConfigError(f"{where}: jaus.allow: {exc}") from None
+    return identity, parsed, allow

@@ -1,10 +1,10 @@
 """The controller service: a JAUS node on UDP around the 20 Hz runner (``ipd run``).
 
 The network side is asyncio and does no deciding: each datagram is told apart by framing
-(OpenJAUS OPC ``JAUS01.0`` prefix, or a raw message), stamped with the controller's clock, and
-queued; the controller decodes it at the start of the next tick (so replay re-executes decoding
-too). Replies go back to the sender's address in the framing it used. SIGINT and SIGTERM stop the
-robot, close the trace and exit 0.
+(``jaus_codec.framing``: OpenJAUS OPC ``JAUS01.0`` prefix, JUDP, or a raw message), stamped with the
+controller's clock, and queued; the controller decodes it at the start of the next tick (so replay
+re-executes decoding too). Replies go back to the sender's address in the framing it used. SIGINT
+and SIGTERM stop the robot, close the trace and exit 0.
 
 Logging: structlog, one JSON object a line, to stderr or a file, through a queue drained by a
 writer thread, so a slow terminal or disk never stalls the tick.
@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import ipaddress
 import json
 import logging
 import queue
@@ -32,10 +33,12 @@ from ipd.hardware.base import Hardware
 from ipd.service.controller import Controller, Inbound, Outbound
 from ipd.service.tickloop import TickLoop, TickStats
 from ipd.service.trace import TraceWriter
-from jaus_codec.framing import OPC_PREFIX
+from jaus_codec import DecodeError
+from jaus_codec import framing as jf
 
 RECEIVE_BUFFER_BYTES = 4 * 1024 * 1024
 QUEUE_LIMIT = 10_000  # datagrams held between two ticks before new ones are dropped (and counted)
+MULTICAST_TTL = 16  # OpenJAUS JUDP_DEFAULT_SUBSYSTEM_TTL (per AS5669): a site's routed subnets, no further
 
 
 # ------------------------------------------------------------------------------------------ logging
@@ -103,13 +106,6 @@ def log_event(event: dict[str, Any]) -> None:
 
 
 # ------------------------------------------------------------------------------------ the datagrams
-def split_framing(datagram: bytes) -> tuple[str, bytes]:
-    """("opc", message) for an OpenJAUS OPC datagram, else ("raw", datagram)."""
-    if datagram[: len(OPC_PREFIX)] == OPC_PREFIX:
-        return "opc", datagram[len(OPC_PREFIX) :]
-    return "raw", datagram
-
-
 def peer_text(addr: Any) -> str:
     host, port = addr[0], addr[1]
     return f"[{host}]:{port}" if ":" in host else f"{host}:{port}"
@@ -135,8 +131,13 @@ class DatagramQueue:
         if len(self.items) >= self.limit:
             self.overflow += 1
             return
-        framing, data = split_framing(datagram)
-        self.items.append(Inbound(self.clock(), data, peer_text(addr), framing))
+        try:
+            framing, messages = jf.unwrap_all(datagram)
+        except DecodeError:  # bad framing: queued whole, so the controller counts and drops it
+            framing, messages = jf.Framing.RAW, [bytes(datagram)]
+        t, peer = self.clock(), peer_text(addr)
+        for data in messages:
+            self.items.append(Inbound(t, data, peer, str(framing)))
 
     def drain(self) -> list[Inbound]:
         items = list(self.items)
@@ -162,8 +163,8 @@ class JausProtocol(asyncio.DatagramProtocol):
     def send(self, out: Outbound) -> None:
         if self.transport is None:
             return
-        datagram = OPC_PREFIX + out.data if out.framing == "opc" else out.data
         try:
+            datagram = jf.wrap(out.data, out.framing)
             self.transport.sendto(datagram, parse_peer(out.peer))
         except (OSError, ValueError):
             self.send_errors += 1
@@ -202,6 +203,43 @@ class Service:
             None  # optional read-only observer on this loop (ipd.observe.status_http.StatusServer)
         )
 
+    def _network_setup(self, sock: socket.socket, log: Any) -> None:
+        """Join the JAUS multicast group when the node pulses it; say once what a bind implies."""
+        host = self.options.host
+        try:
+            loopback = ipaddress.ip_address(host).is_loopback
+        except ValueError:
+            loopback = host == "localhost"
+        discovery = self.controller.discovery
+        if discovery is not None:
+            peers = [p.text for p in discovery.config.peers]
+            if loopback:
+                log.info(
+                    "no_multicast",
+                    bind=host,
+                    group=jf.MULTICAST_GROUP,
+                    heartbeats_to=peers,
+                    reason="a loopback bind has no multicast: heartbeats go to configured peers only",
+                )
+            elif discovery.config.multicast:
+                try:
+                    interface = socket.inet_aton("0.0.0.0" if host in ("", "0.0.0.0") else host)
+                    group = socket.inet_aton(jf.MULTICAST_GROUP)
+                    sock.setsockopt(socket.IPPROTO_IP, socket.IP_ADD_MEMBERSHIP, group + interface)
+                    sock.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_IF, interface)
+                    sock.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_TTL, MULTICAST_TTL)
+                    log.info("multicast", group=f"{jf.MULTICAST_GROUP}:{jf.UDP_PORT}", heartbeats_to=peers)
+                except OSError as exc:
+                    log.warning(
+                        "multicast_failed", group=jf.MULTICAST_GROUP, error=str(exc), heartbeats_to=peers
+                    )
+        if not loopback and self.controller.allow is None:
+            log.warning(
+                "no_allow_list",
+                bind=host,
+                reason="anyone on this network may take control and drive the robot; set [jaus] allow",
+            )
+
     def _on_signal(self, name: str) -> None:
         self.signal_name = name
         self.stop.set()
@@ -230,6 +268,7 @@ class Service:
         with contextlib.suppress(OSError, AttributeError):  # absorb bursts between ticks (capped by rmem_max)
             sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, RECEIVE_BUFFER_BYTES)
         tick.send = protocol.send
+        self._network_setup(sock, log)
         bound = peer_text(transport.get_extra_info("sockname"))
         for sig in (signal.SIGINT, signal.SIGTERM):
             loop.add_signal_handler(sig, self._on_signal, sig.name)
