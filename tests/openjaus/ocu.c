@@ -4,6 +4,7 @@
  * (99) up in the node manager's system tree, takes control of both, opens a service connection for
  * Report Global Pose at 5 Hz, sends Set Behavior 1 (ascend) and polls Query Behavior 1 until the
  * behaviour ends, then prints what it saw. One line per fact on stdout, "KEY value ...", for the test.
+ * Then it waits for a line on stdin; "shutdown" sends Shutdown to the IPD (the node leaves the system).
  *
  * Usage: ocu RISE_IN RUN_IN STEPS HEADING_DEG TIMEOUT_S
  * Built by tests/openjaus/conftest.py against libopenJaus.a and libjaus.a.
@@ -201,6 +202,18 @@ int main(int argc, char **argv)
 	pthread_mutex_unlock(&lock);
 	printf("ELAPSED %.1f\n", ojGetTimeSec() - t0);
 	ojCmptTerminateSc(cmpt, sc);
+	char line[64] = {0};
+	if (fgets(line, sizeof(line), stdin) && strncmp(line, "shutdown", 8) == 0)
+	{
+		ShutdownMessage shutdown = shutdownMessageCreate();
+		jausAddressCopy(shutdown->destination, ipd);
+		JausMessage message = shutdownMessageToJausMessage(shutdown);
+		ojCmptSendMessage(cmpt, message);
+		jausMessageDestroy(message);
+		shutdownMessageDestroy(shutdown);
+		printf("SHUTDOWN sent\n");
+		ojSleepMsec(500);
+	}
 	ojCmptDestroy(cmpt);
 	jausAddressDestroy(pd);
 	jausAddressDestroy(ipd);
