@@ -67,12 +67,23 @@ def openjaus() -> OpenJaus:
     source = peers / "openjaus-3.3.0c"
     ocu = CACHE / "bin" / "ipd_test_ocu"
     ocu_src = HERE / "ocu.c"
-    if not ocu.exists() or ocu.stat().st_mtime < max(ocu_src.stat().st_mtime, (CACHE / "libopenJaus.a").stat().st_mtime):
+    if not ocu.exists() or ocu.stat().st_mtime < max(
+        ocu_src.stat().st_mtime, (CACHE / "libopenJaus.a").stat().st_mtime
+    ):
         obj = CACHE / "obj" / "ipd_test_ocu.o"
         includes = [f"-I{source / 'libjaus' / 'include'}", f"-I{source / 'libopenJaus' / 'include'}"]
         for cmd in (
             ["gcc", *CFLAGS, *includes, "-c", str(ocu_src), "-o", str(obj)],
-            ["g++", str(obj), str(CACHE / "libopenJaus.a"), str(CACHE / "libjaus.a"), "-lpthread", "-lm", "-o", str(ocu)],
+            [
+                "g++",
+                str(obj),
+                str(CACHE / "libopenJaus.a"),
+                str(CACHE / "libjaus.a"),
+                "-lpthread",
+                "-lm",
+                "-o",
+                str(ocu),
+            ],
         ):
             done = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
             if done.returncode != 0:

@@ -27,7 +27,13 @@ from pathlib import Path
 NM_HOST, IPD_HOST = "127.0.0.1", "127.0.0.2"
 TREE_POLL_S = 5.0  # how often the tree is printed while it is held
 STAIRS = (7, 11, 12, 0)  # rise in, run in, steps, heading deg: ipd's default simulated flight
-EXPECTED = ("Andros-1", "IPD node-1", "Primitive Driver", "Global Pose Sensor", "Intelligent Primitive Driver")
+EXPECTED = (
+    "Andros-1",
+    "IPD node-1",
+    "Primitive Driver",
+    "Global Pose Sensor",
+    "Intelligent Primitive Driver",
+)
 
 CONF = """[JAUS]
 SubsystemId: 2
@@ -153,9 +159,25 @@ def main() -> int:
     time.sleep(1.0)  # its sockets open before ipd's first heartbeat
     trace = work / "trace.jsonl"
     ipd = subprocess.Popen(
-        [sys.executable, "-m", "ipd", "run", "--bind", f"{IPD_HOST}:3794", "--peer", f"{args.framing}://{NM_HOST}:3794",
-         "--no-http", "--speed", str(args.speed), "--record", str(trace), "--log", str(work / "ipd.log"),
-         "--stairs", ",".join(map(str, STAIRS))],
+        [
+            sys.executable,
+            "-m",
+            "ipd",
+            "run",
+            "--bind",
+            f"{IPD_HOST}:3794",
+            "--peer",
+            f"{args.framing}://{NM_HOST}:3794",
+            "--no-http",
+            "--speed",
+            str(args.speed),
+            "--record",
+            str(trace),
+            "--log",
+            str(work / "ipd.log"),
+            "--stairs",
+            ",".join(map(str, STAIRS)),
+        ],
         stdout=subprocess.DEVNULL,
         stderr=open(work / "ipd.stderr", "w"),  # noqa: SIM115
     )

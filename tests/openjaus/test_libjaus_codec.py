@@ -41,9 +41,13 @@ MESSAGES = [
         query_message=b"\xff\x01",
     ),
     jc.ConfirmEventRequest(message_code=0x4B01, event_id=3, response_code=0),
-    jc.ConfirmEventRequest(presence_vector=0xFF, message_code=0x4B01, event_id=0, confirmed_update_rate_hz=0.0),
+    jc.ConfirmEventRequest(
+        presence_vector=0xFF, message_code=0x4B01, event_id=0, confirmed_update_rate_hz=0.0
+    ),
     jc.CancelEvent(message_code=0x2B01, event_id=4),
-    jc.Event(event_id=2, report_message_code=0x4B01, event_sequence_number=7, report_data=b"\x01\x01\x01\x63\x01"),
+    jc.Event(
+        event_id=2, report_message_code=0x4B01, event_sequence_number=7, report_data=b"\x01\x01\x01\x63\x01"
+    ),
     jc.ReportHeartbeatPulse(),
     jc.QueryHeartbeatPulse(),
     jc.ReportComponentStatus(primary_status_code=1, secondary_status_code=2),
@@ -52,7 +56,17 @@ MESSAGES = [
         command_code=0x4402, instance_id=1, confirmed_periodic_update_rate_hz=5.0, response_code=0
     ),
     jc.ReportGlobalPose(pitch_rad=0.5, yaw_rad=1.0, attitude_rms_rad=0.0174),
-    jc.SetWrenchEffort(presence_vector=0xFFFF, **{f"propulsive_{a}": 10.0 for a in ("linear_x", "linear_y", "linear_z", "rotational_x", "rotational_y", "rotational_z")}, **{f"resistive_{a}": 50.0 for a in ("linear_x", "linear_y", "linear_z", "rotational_x", "rotational_y", "rotational_z")}),
+    jc.SetWrenchEffort(
+        presence_vector=0xFFFF,
+        **{
+            f"propulsive_{a}": 10.0
+            for a in ("linear_x", "linear_y", "linear_z", "rotational_x", "rotational_y", "rotational_z")
+        },
+        **{
+            f"resistive_{a}": 50.0
+            for a in ("linear_x", "linear_y", "linear_z", "rotational_x", "rotational_y", "rotational_z")
+        },
+    ),
     jc.QueryGlobalPose(presence_vector=0xFFFF),
 ]
 

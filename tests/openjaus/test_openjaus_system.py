@@ -83,7 +83,9 @@ def runs(openjaus, tmp_path_factory) -> dict[str, dict]:
 
 
 def _trace(result: dict) -> list[dict]:
-    return [json.loads(line) for line in Path(result["trace"]).read_text().splitlines() if line.startswith("{")]
+    return [
+        json.loads(line) for line in Path(result["trace"]).read_text().splitlines() if line.startswith("{")
+    ]
 
 
 @pytest.mark.parametrize("framing", FRAMINGS)

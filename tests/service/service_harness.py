@@ -18,14 +18,14 @@ WALL_TIMEOUT_S = 120.0  # generous: the machine is shared; no assert is about sp
 
 
 class ServiceProcess:
-    def __init__(self, tmp: Path, *extra: str, speed: float = 40.0) -> None:
+    def __init__(self, tmp: Path, *extra: str, speed: float = 40.0, bind: str = "127.0.0.1:0") -> None:
         self.trace = tmp / "trace.jsonl"
         self.log = tmp / "service.log"
         args = [
             *IPD_EXE,
             "run",
             "--bind",
-            "127.0.0.1:0",
+            bind,
             "--print-address",
             "--speed",
             str(speed),
@@ -42,7 +42,7 @@ class ServiceProcess:
             raise RuntimeError(f"service did not start: {err}")
         self.address = json.loads(line)["bound"]
         host, port = self.address.rsplit(":", 1)
-        self.to = (host, int(port))
+        self.to = ("127.0.0.1" if host == "0.0.0.0" else host, int(port))
 
     def ocu(self, **kw: Any) -> OcuClient:
         return OcuClient(self.to, timeout=kw.pop("timeout", 5.0), **kw)
