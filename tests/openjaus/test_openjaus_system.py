@@ -190,3 +190,18 @@ def test_every_reply_decodes_and_reencodes_with_libjaus(runs, framing, libjaus) 
     discovery = {0x4202, 0x4B00, 0x4B01, 0x4B03, 0x01F3, 0x41F1}  # heartbeat, identification, ..., event
     assert discovery | {0x000F, 0x0009, 0x4402, 0x5FF2} <= codes
     assert moved < len(sent)
+
+
+def test_the_whole_openjaus_run_replays_exactly(runs) -> None:
+    """Heartbeats come from the tick's time and discovery answers from the inbox, so ``ipd replay``
+    re-executes a node-manager run tick for tick (one framing suffices: both take the same path)."""
+    done = subprocess.run(
+        [sys.executable, "-m", "ipd", "replay", runs["judp"]["trace"], "--json", "--no-progress"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    report = json.loads(done.stdout.strip().splitlines()[-1])
+    assert report["identical"] and report["final_state"] == "Shutdown"
+    assert report["last_result"]["steps"] == STEPS

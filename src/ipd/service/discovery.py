@@ -50,7 +50,9 @@ HEARTBEAT_PERIOD_S = 1.0
 5 s, so one a second leaves four lost datagrams of margin."""
 SUBSYSTEM_TYPE_VEHICLE = 10001  # RA 3.3 Report Identification type: 10001.. vehicle
 NODE_TYPE = 40001  # RA 3.3 Report Identification type: 40001.. node
-MAX_KNOWN_PEERS = 32  # peers heard from that also get heartbeats; the oldest is forgotten first
+MAX_KNOWN_PEERS = 32
+"""Node managers heard from that also get heartbeats, the oldest forgotten first: bounded memory
+against a flood of spoofed sources, and far more than the few OCU node managers one robot serves."""
 MAX_EVENTS = 256  # event IDs are one byte
 
 DEFAULT_COMPONENT_NAMES: Mapping[int, str] = {
