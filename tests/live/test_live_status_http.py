@@ -41,7 +41,7 @@ class FakeSource:
 
     def metrics(self) -> MetricsSnapshot:
         return MetricsSnapshot(
-            (0.001, 0.01), [5, 3, 2], 0.25, 10, 2, 1, 42, 2, {"malformed": 3, "unknown": 1}
+            (0.001, 0.01), [5, 3, 2], 0.25, 10, 2, 1, 42, 2, {"malformed": 3, "unknown": 1}, not_allowed=5
         )
 
 
@@ -84,6 +84,7 @@ def test_metrics_are_prometheus_text_with_a_cumulative_histogram():
     assert sample[("ipd_tick_overruns_total", ())] == 2
     assert sample[("ipd_datagrams_in_total", ())] == 42
     assert sample[("ipd_refused_total", ())] == 2
+    assert sample[("ipd_not_allowed_total", ())] == 5  # refused: the sender is off the allow-list
     assert sample[("ipd_dropped_total", (("reason", "malformed"),))] == 3
     assert sample[("ipd_dropped_total", (("reason", "unknown"),))] == 1
 

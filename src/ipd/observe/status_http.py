@@ -48,8 +48,8 @@ class MetricsSnapshot:
     late_ticks: int = 0
     datagrams_in: int = 0
     refused: int = 0
-    not_allowed: int = 0  # commands and control requests from senders off the [jaus] allow list
     dropped: dict[str, int] = field(default_factory=dict)  # reason -> count
+    not_allowed: int = 0  # commands and control requests from senders off the [jaus] allow list
 
 
 class StatusSource(Protocol):
