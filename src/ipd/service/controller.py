@@ -25,7 +25,10 @@ periodic reports sent, so they describe this tick.
 Readings taken (documented in the README's Service section): Set Emergency is accepted from any
 source, needs no control, and applies at the start of the next tick (so that tick outputs STOP).
 The node has one lifecycle: core lifecycle messages to any hosted component act on it, and all
-three report its status.
+three report its status. Discovery (``ipd.service.discovery``, when configured, as ``ipd run``
+always is): Report Heartbeat Pulse once a second of ``t``, the identification, configuration,
+services and event messages answered for the node and its node manager address (component 1), and
+the configuration event sent when the node shuts down.
 """
 
 from __future__ import annotations
@@ -40,7 +43,9 @@ import jaus_codec as jc
 from ipd.core.frames import STOP, ActuatorCommand, SensorFrame
 from ipd.core.perception import Perception, drive_sign
 from ipd.core.profile import ANDROS, PlatformProfile
+from ipd.service.access import AllowList
 from ipd.service.behaviours import BEHAVIOURS, WRENCH_PV, running_code
+from ipd.service.discovery import Discovery, DiscoveryConfig, Received
 from ipd.service.endpoint import ACK, ACK_NAK_REQUIRED, NAK, Endpoint, Inbound, Outbound
 from ipd.service.lifecycle import Lifecycle
 from ipd.service.node import GLOBAL_POSE_SENSOR, IPD, PRIMITIVE_DRIVER, Node
@@ -127,6 +132,8 @@ class Controller:
         halt_controller: str = "predictive",
         namespace: str = "ipd",
         authority: int = 0,
+        discovery: DiscoveryConfig | None = None,
+        allow: AllowList | None = None,
     ) -> None:
         address = address or Address(1, 1, IPD, 1)
         self.profile = profile
@@ -137,7 +144,14 @@ class Controller:
         self._events: list[dict[str, Any]] = []
         self.perception = Perception(profile)
         self.percepts: Any = None
-        self.endpoint = Endpoint(self.node, authority, profile.tick_hz, REPORTS, self.counters, self._event)
+        self.endpoint = Endpoint(
+            self.node, authority, profile.tick_hz, REPORTS, self.counters, self._event, allow=allow
+        )
+        # Being found by an OpenJAUS system; None (simulation, campaign, traces recorded before it)
+        # sends nothing unasked.
+        self.discovery = Discovery(self.node, discovery) if discovery is not None else None
+        self.allow = allow
+        self._offline_told = False
         self.supervisor = Supervisor(
             profile, halt_controller, namespace, self._event, self._fresh_perception, self._steps_counted
         )
@@ -165,6 +179,18 @@ class Controller:
         e.answer(jc.QueryWrenchEffort, jc.ReportWrenchEffort, (PRIMITIVE_DRIVER,))
         e.answer(jc.QueryAuxiliaryActuators, jc.ReportAuxiliaryActuators, (IPD,))
         e.answer(jc.QueryBehavior, jc.ReportBehavior, (IPD,), fixed=lambda m: {"behavior": m.behavior})
+        if self.discovery is not None:
+            for message in self.discovery.handlers():
+                e.on_node_message(message, self._discover)
+
+    def _discover(self, header: jc.Header, message: jc.Message, item: Inbound) -> list[Any] | None:
+        assert self.discovery is not None
+        if isinstance(message, jc.ReportHeartbeatPulse):
+            self.counters["heartbeats"] += 1
+        sends = self.discovery.handle(Received(header, message, item.peer, item.framing))
+        if sends is not None:
+            self.counters["discovery"] += 1
+        return sends
 
     # ------------------------------------------------------------------------------------ the tick
     def step(self, t: float, frame: SensorFrame, inbox: Sequence[Inbound]) -> TickResult:
@@ -180,6 +206,15 @@ class Controller:
 
         self.endpoint.answer_queries(queries)  # answered after the tick, so replies describe it
         self.endpoint.periodic_reports(t)
+        if self.discovery is not None:
+            sends = self.discovery.on_tick(t)
+            if self.shut_down and not self._offline_told:  # the node leaves: tell the subscribers
+                self._offline_told = True
+                sends += self.discovery.configuration_changed(offline=True)
+            for send in sends:
+                self.endpoint.emit(
+                    send.peer, send.framing, send.message, destination=send.destination, source=send.source
+                )
         return TickResult(command, self.endpoint.outbox, self._record(percepts))
 
     def _safety(self, percepts: Any) -> None:

@@ -12,14 +12,22 @@ message class, filled by registration (one line each):
 * ``on_report(jc.ReportGlobalPose, builder)``: how to build an inform message,
   ``builder(component, presence_vector, **fixed)``; used by ``answer`` (a query answered with a
   report) and by the periodic reports of service connections.
+* ``on_node_message(jc.QueryIdentification, handler)``: a message for the node as a whole (the
+  discovery of ``ipd.service.discovery``), taken before routing to a component, so it may address
+  the node manager (component 1) too, needs no control and is answered at once;
+  ``handler(header, message, inbound)`` returns what to send (objects with ``peer``, ``framing``,
+  ``message``, ``destination``, ``source``) or None when the message is not for this node.
 
 The endpoint registers RA 3.3's core itself: component control and authority
 (``ipd.service.authority``) and service connections (``ipd.service.subscriptions``). The controller
 registers the rest (lifecycle, behaviours, tele-operation, status and pose reports).
 
 Readings taken: a command whose header asks for ACK/NAK (ack_nak = 1) is echoed back with
-ack_nak = 3 (accepted) or 2 (refused); a refusal is also an event with its reason (RA 3.3's
-ACK/NAK has no field for a reason, so an OCU reads it from ``/status``'s ``last_refusal``).
+ack_nak = 3 (accepted) or 2 (refused), its data bytes as received (a re-encode would move a negative
+scaled value by one LSB); a refusal is also an event with its reason (RA 3.3's ACK/NAK has no field
+for a reason, so an OCU reads it from ``/status``'s ``last_refusal``). With an allow-list
+(``ipd.service.access``), commands from a sender off it are refused, Set Emergency excepted, and
+counted as ``not_allowed``.
 """
 
 from __future__ import annotations
@@ -30,6 +38,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import jaus_codec as jc
+from ipd.service.access import AllowList
 from ipd.service.authority import ComponentControl, ControlDecision
 from ipd.service.node import Node
 from ipd.service.subscriptions import ServiceConnections
@@ -49,7 +58,7 @@ class Inbound:
     t_received: float
     data: bytes
     peer: str  # "host:port" of the sender
-    framing: str = "opc"  # "opc" | "raw": replies go back the same way
+    framing: str = "opc"  # "opc" | "judp" | "raw": replies go back the same way
 
 
 @dataclass(frozen=True, slots=True)
@@ -70,6 +79,7 @@ class Request:
 
 
 CommandHandler = Callable[[Request], "str | None"]
+NodeHandler = Callable[[Header, jc.Message, Inbound], "Iterable[Any] | None"]
 QueryHandler = Callable[[Request], Any]  # -> jc.Message | None | NOTED
 ReportBuilder = Callable[..., jc.Message]  # (component, presence_vector, **fixed) -> report
 
@@ -85,10 +95,13 @@ class Endpoint:
         reports: Iterable[tuple[int, int]],
         counters: Counter[str],
         event: Callable[..., None],
+        allow: AllowList | None = None,
     ) -> None:
         """``reports``: the (component, inform code) pairs a service connection may carry;
-        ``counters`` and ``event`` are the controller's (the trace record's counters and events)."""
+        ``counters`` and ``event`` are the controller's (the trace record's counters and events);
+        ``allow``: who may command (None: anyone)."""
         self.node = node
+        self.allow = allow
         self.control = {c: ComponentControl[Address](authority) for c in node.components}
         self.connections = ServiceConnections(tick_hz, reports)
         self.counters = counters
@@ -96,6 +109,7 @@ class Endpoint:
         self.commands: dict[type[jc.Message], CommandHandler] = {}
         self.queries: dict[type[jc.Message], QueryHandler] = {}
         self.reports: dict[type[jc.Message], ReportBuilder] = {}
+        self.node_messages: dict[type[jc.Message], NodeHandler] = {}
         self.outbox: list[Outbound] = []
         self.last_refusal: dict[str, Any] | None = None
         self._t = 0.0
@@ -112,6 +126,9 @@ class Endpoint:
 
     def on_report(self, message: type[jc.Message], builder: ReportBuilder) -> None:
         self.reports[message] = builder
+
+    def on_node_message(self, message: type[jc.Message], handler: NodeHandler) -> None:
+        self.node_messages[message] = handler
 
     def answer(
         self,
@@ -179,6 +196,10 @@ class Endpoint:
             self.counters[f"malformed:{type(exc).__name__}"] += 1
             self.event("dropped", why="malformed", error=type(exc).__name__, detail=str(exc), peer=item.peer)
             return None
+        node_handler = self.node_messages.get(type(message))
+        if node_handler is not None:
+            self._node_message(node_handler, header, message, item)
+            return None
         component = self.node.route(header.destination)
         if component is None:
             self.counters["unroutable"] += 1
@@ -191,10 +212,29 @@ class Endpoint:
         self.counters["messages"] += 1
         return Request(header, message, component, item)
 
+    def _node_message(self, handler: NodeHandler, header: Header, message: jc.Message, item: Inbound) -> None:
+        sends = handler(header, message, item)
+        if sends is None:
+            self.counters["unroutable"] += 1
+            self.event("dropped", why="unroutable", destination=str(header.destination), peer=item.peer)
+            return
+        self.counters["messages"] += 1
+        for send in sends:
+            self.emit(send.peer, send.framing, send.message, destination=send.destination, source=send.source)
+
     def _command(self, request: Request) -> None:
         handler = self.commands.get(type(request.message))
         if handler is None:
             self.refuse(request, "not a command this component accepts")
+            return
+        source = request.header.source
+        if (
+            self.allow is not None
+            and not isinstance(request.message, jc.SetEmergency)  # any OCU may stop the robot
+            and not self.allow.permits(request.inbound.peer, source)
+        ):
+            self.counters["not_allowed"] += 1
+            self.refuse(request, f"{request.inbound.peer} ({source}) is not on the allow-list")
             return
         control = self.control[request.component]
         if not control.allows(request.header.source, request.header.command_code):
@@ -250,8 +290,10 @@ class Endpoint:
         self._ack(request, NAK)
 
     def _ack(self, request: Request, code: int) -> None:
+        """Echo the command as received, its data bytes not re-encoded, with ACK (3) or NAK (2)."""
         if request.header.ack_nak == ACK_NAK_REQUIRED:
-            self.send(request, request.message, ack_nak=code)
+            received = jc.Unknown(request.header.command_code, request.inbound.data[jc.HEADER_SIZE :])
+            self.send(request, received, ack_nak=code)
 
     # ------------------------------------------------------------------------------------- sending
     def send(self, request: Request, message: jc.Message, ack_nak: int = 0) -> None:
