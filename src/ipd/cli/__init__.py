@@ -20,6 +20,7 @@ VERBS: dict[str, tuple[str, str]] = {
     "replay": ("replay", "feed a recorded trace back through the controller and compare"),
     "dot": ("dot", "render a tree with each node's status as Graphviz dot/svg/png"),
     "plot": ("plot", "plot a trace: IR, derivatives, heading, flippers, wrench, stages"),
+    "export": ("export", "write a trace as an MCAP file for Foxglove (docs/foxglove.md)"),
     "ocu": ("ocu", "terminal operator console"),
     "campaign": ("campaign", "Monte Carlo campaign of simulated climbs"),
 }

@@ -159,13 +159,19 @@ def _tick_inputs(where: str, line: dict[str, Any]) -> tuple[SensorFrame, list[In
 
 
 def load_trace(path: str | os.PathLike[str]) -> Trace:
-    """Every tick of a trace, checked; :class:`TraceError` names the file and line of the first bad one."""
+    """Every tick of a trace, checked; :class:`TraceError` names the file and line of the first bad one.
+
+    An MCAP file written by ``ipd export`` is read from the trace lines it carries verbatim
+    (``ipd.observe.export.mcap_lines``), so it replays and plots as the trace it came from."""
+    from ipd.observe.export import is_mcap, mcap_lines
+
+    lines = mcap_lines(path) if is_mcap(path) else _numbered(path)
     header: dict[str, Any] | None = None
     ticks: list[TraceTick] = []
     trees: list[tuple[int, dict[str, Any]]] = []
     tree: tuple[str, dict[str, Any]] | None = None  # a tree line waiting for its tick
     end = None
-    for where, line in _numbered(path):
+    for where, line in lines:
         kind = line.get("kind")
         if kind == "header":
             header = header or line
@@ -369,7 +375,12 @@ RAW_OPTIONAL = ("pitch_deg", "roll_deg")
 
 
 def sniff(path: str | os.PathLike[str]) -> str:
-    """The kind of file: "trace", "jsonl" (a raw log as JSON lines) or "csv", from its first line."""
+    """The kind of file: "trace" (or an MCAP file of one), "jsonl" (a raw log as JSON lines) or "csv",
+    from its first line."""
+    from ipd.observe.export import is_mcap
+
+    if is_mcap(path):
+        return "trace"
     try:
         with open(path, encoding="utf-8") as handle:
             for text in handle:
