@@ -72,6 +72,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         metavar="[judp://|opc://]HOST:PORT",
         help="a JAUS node manager to send heartbeats to, besides the config's [jaus] peers (repeatable)",
     )
+    p.add_argument(
+        "--foxglove", metavar="HOST:PORT", default=None, help="live Foxglove WebSocket (docs/foxglove.md)"
+    )
     p.add_argument("--max-ticks", type=int, default=None, help=argparse.SUPPRESS)
 
 
@@ -233,6 +236,10 @@ def run(args: argparse.Namespace) -> int:
         max_ticks=args.max_ticks,
     )
     service = Service(controller, hardware, options, trace)
+    if args.foxglove:  # the live channels of docs/foxglove.md, served off the tick
+        from ipd.cli.export import foxglove_observer
+
+        service.observers.append(foxglove_observer(args.foxglove, service, world))
     from ipd.observe.status_http import ServiceStatus, StatusBindError, StatusServer
 
     if http_bind is not None:  # a taken default port is a warning; a taken --http is an error

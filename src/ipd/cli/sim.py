@@ -35,6 +35,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--record", metavar="FILE",
         help="run through the Controller and write its trace (docs/trace_format.md) for replay, dot, plot",
     )  # fmt: skip
+    parser.add_argument(
+        "--foxglove", metavar="HOST:PORT", help="watch it live in Foxglove, in real time (docs/foxglove.md)"
+    )
 
 
 def parse_slip(spec: str):
@@ -61,6 +64,10 @@ def run(args: argparse.Namespace) -> int:
         from ipd.cli.replay import sim_recorder
 
         simulate = sim_recorder(args.record)
+    if args.foxglove:  # the same recorded climb, ticked in real time with the live Foxglove channels
+        from ipd.cli.export import foxglove_simulator
+
+        simulate = foxglove_simulator(args.foxglove, args.record)
     summary = simulate(
         args.direction,
         params,

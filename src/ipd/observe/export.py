@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ipd.core.profile import ANDROS, PlatformProfile
+from ipd.core.profile import PlatformProfile
 from ipd.observe.foxglove_channels import CHANNELS, TRACE, ChannelMapper, encode, time_ns
 from ipd.service.trace import TraceError, command_from_json, frame_to_json
 

@@ -99,31 +99,43 @@ _ENTITY = _obj(
         "id": {"type": "string"},
         "lifetime": _obj({"sec": {"type": "integer"}, "nsec": {"type": "integer"}}, "foxglove.Duration"),
         "frame_locked": {"type": "boolean"},
-        "metadata": {"type": "array", "items": _obj({"key": {"type": "string"}, "value": {"type": "string"}}, "foxglove.KeyValuePair")},
+        "metadata": {
+            "type": "array",
+            "items": _obj({"key": {"type": "string"}, "value": {"type": "string"}}, "foxglove.KeyValuePair"),
+        },
         "cubes": {"type": "array", "items": _CUBE},
         "lines": {"type": "array", "items": _LINE},
         "texts": {"type": "array", "items": _TEXT},
     },
     "foxglove.SceneEntity",
-)  # fmt: skip
+)
 SCENE_UPDATE_SCHEMA = _obj(
     {
-        "deletions": {"type": "array", "items": _obj({"timestamp": _TIME, "type": {"type": "integer"}, "id": {"type": "string"}}, "foxglove.SceneEntityDeletion")},
+        "deletions": {
+            "type": "array",
+            "items": _obj(
+                {"timestamp": _TIME, "type": {"type": "integer"}, "id": {"type": "string"}},
+                "foxglove.SceneEntityDeletion",
+            ),
+        },
         "entities": {"type": "array", "items": _ENTITY},
     },
     "foxglove.SceneUpdate",
-)  # fmt: skip
+)
 LOG_SCHEMA = _obj(
     {
         "timestamp": _TIME,
-        "level": {"type": "integer", "description": "0 UNKNOWN, 1 DEBUG, 2 INFO, 3 WARNING, 4 ERROR, 5 FATAL"},
+        "level": {
+            "type": "integer",
+            "description": "0 UNKNOWN, 1 DEBUG, 2 INFO, 3 WARNING, 4 ERROR, 5 FATAL",
+        },
         "message": {"type": "string"},
         "name": {"type": "string"},
         "file": {"type": "string"},
         "line": {"type": "integer"},
     },
     "foxglove.Log",
-)  # fmt: skip
+)
 
 _FRAME = {
     "t": _NUM, "ir_front_adc": _INT, "ir_rear_adc": _INT, "ir_front_in": _NUM, "ir_rear_in": _NUM,
@@ -143,7 +155,15 @@ _LIFECYCLE = {
     "stage": _INT, "stage_name": _STR, "stage_index": _NUM, "tree_status": _STR, "controllers": _ANY,
     "last_result": _ANY, "counters": _ANY, "events": _ANY,
 }  # fmt: skip
-_ROW = {"id": _INT, "name": _STR, "type": _STR, "parent": _INT, "status": _STR, "feedback": _STR, "stage": _INT}
+_ROW = {
+    "id": _INT,
+    "name": _STR,
+    "type": _STR,
+    "parent": _INT,
+    "status": _STR,
+    "feedback": _STR,
+    "stage": _INT,
+}
 _DATAGRAM = {
     "t": _NUM, "direction": _STR, "peer": _STR, "framing": _STR, "hex": _STR, "message": _STR,
     "decoded": _ANY, "error": _STR,
@@ -174,14 +194,19 @@ class Channel:
 SENSORS = Channel("/ipd/sensors", "ipd.SensorFrame", _obj(_FRAME, "ipd.SensorFrame"))
 PERCEPTS = Channel("/ipd/percepts", "ipd.Percepts", _obj(_PERCEPTS, "ipd.Percepts"))
 COMMAND = Channel(
-    "/ipd/command", "ipd.Command", _obj({"t": _NUM, **_WRENCH, "teleop": _obj(_WRENCH, "ipd.Wrench")}, "ipd.Command")
-)  # fmt: skip
+    "/ipd/command",
+    "ipd.Command",
+    _obj({"t": _NUM, **_WRENCH, "teleop": _obj(_WRENCH, "ipd.Wrench")}, "ipd.Command"),
+)
 LIFECYCLE = Channel("/ipd/lifecycle", "ipd.Lifecycle", _obj(_LIFECYCLE, "ipd.Lifecycle"))
 TREE = Channel(
     "/ipd/tree",
     "ipd.TreeSnapshot",
-    _obj({"tick": _INT, "behaviour": _STR, "rows": {"type": "array", "items": _obj(_ROW, "ipd.TreeRow")}}, "ipd.TreeSnapshot"),
-)  # fmt: skip
+    _obj(
+        {"tick": _INT, "behaviour": _STR, "rows": {"type": "array", "items": _obj(_ROW, "ipd.TreeRow")}},
+        "ipd.TreeSnapshot",
+    ),
+)
 JAUS_IN = Channel("/ipd/jaus/in", "ipd.JausDatagram", _obj(_DATAGRAM, "ipd.JausDatagram"))
 JAUS_OUT = Channel("/ipd/jaus/out", "ipd.JausDatagram", _obj(_DATAGRAM, "ipd.JausDatagram"))
 TRUTH = Channel("/ipd/truth", "ipd.WorldTruth", _obj(_TRUTH, "ipd.WorldTruth"))
@@ -225,6 +250,9 @@ def _quat_pitch(pitch_deg: float, facing: int) -> dict[str, float]:
         return {"x": 0.0, "y": qy, "z": 0.0, "w": qw}
     # (0, 0, 1, 0) * (0, qy, 0, qw) = (-qy, 0, qw, 0)
     return {"x": -qy, "y": 0.0, "z": qw, "w": 0.0}
+
+
+_IDENTITY = {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}
 
 
 def _vec(x: float, y: float, z: float) -> dict[str, float]:
@@ -274,61 +302,63 @@ class ChannelMapper:
         self.tree.start(nodes, values)
         self._tree_fresh = True
 
-    def tick(self, line: dict[str, Any], truth: Any = None) -> Iterator[tuple[Channel, float, dict[str, Any]]]:
+    def tick(
+        self, line: dict[str, Any], truth: Any = None, wanted: set[str] | None = None
+    ) -> Iterator[tuple[Channel, float, dict[str, Any]]]:
+        """The messages of one tick record; with ``wanted`` (topics), only those are built (the tree
+        is folded either way, so a channel subscribed later starts right)."""
         t = float(line["t"])
         if line.get("tree_nodes") is not None:  # the live record of the tick a tree started on
             self.start_tree(line["tree_nodes"])
-        tree_changed = self._tree_fresh or bool(line.get("tree_changes")) or line.get("tree") != self.tree.statuses
+        tree_changed = (
+            self._tree_fresh or bool(line.get("tree_changes")) or line.get("tree") != self.tree.statuses
+        )
         self._tree_fresh = False
         self.tree.tick(line)
+
+        def want(channel: Channel) -> bool:
+            return wanted is None or channel.topic in wanted
+
         frame = line.get("frame") or {}
-        yield SENSORS, t, frame
-        percepts = dict(line.get("percepts") or {})
-        percepts["d2_threshold"] = self.profile.stair_counter.threshold
-        params = line.get("params") or {}
-        percepts["stair_heading_deg"] = params.get("parameter_5") if isinstance(params, dict) else None
-        yield PERCEPTS, t, percepts
-        yield COMMAND, t, {"t": t, **(line.get("command") or {}), "teleop": line.get("teleop") or {}}
-        stage = line.get("stage")
-        yield (
-            LIFECYCLE,
-            t,
-            {
-                "tick": line.get("tick"),
-                **{k: line.get(k) for k in _LIFECYCLE if k not in ("tick", "stage_index")},
-                # a number for the Plot panel's stage timeline: protocol.stage (1.3 = A1.3), 0 idle
-                "stage_index": (line.get("protocol") or 0) + (stage or 0) / 10.0 if stage else 0.0,
-            },
-        )
-        if tree_changed:
-            rows = self.tree.rows()
-            yield TREE, t, {"tick": line.get("tick"), "behaviour": line.get("behaviour"), "rows": rows}
-        for item in line.get("inbound") or ():
-            yield JAUS_IN, t, decode_datagram(item, "in")
-        for item in line.get("outbound") or ():
-            yield JAUS_OUT, t, {"t": t, **decode_datagram(item, "out")}
-        for event in line.get("events") or ():
-            kind = str(event.get("event", ""))
-            detail = {k: v for k, v in event.items() if k != "event"}
+        if want(SENSORS):
+            yield SENSORS, t, frame
+        if want(PERCEPTS):
+            percepts = dict(line.get("percepts") or {})
+            percepts["d2_threshold"] = self.profile.stair_counter.threshold
+            params = line.get("params")
+            percepts["stair_heading_deg"] = params.get("parameter_5") if isinstance(params, dict) else None
+            yield PERCEPTS, t, percepts
+        if want(COMMAND):
+            yield COMMAND, t, {"t": t, **(line.get("command") or {}), "teleop": line.get("teleop") or {}}
+        if want(LIFECYCLE):
+            stage = line.get("stage")
+            message = {k: line.get(k) for k in _LIFECYCLE}
+            # a number for the Plot panel's stage timeline: protocol + stage / 10 (1.3 = A1.3), 0 idle
+            message["stage_index"] = (line.get("protocol") or 0) + stage / 10.0 if stage else 0.0
+            yield LIFECYCLE, t, message
+        if tree_changed and want(TREE):
             yield (
-                LOG,
+                TREE,
                 t,
-                {
-                    "timestamp": stamp(t),
-                    "level": _LOG_LEVEL.get(kind, 2),
-                    "message": f"{kind} {json.dumps(detail, separators=(',', ':'))}",
-                    "name": "ipd",
-                    "file": "",
-                    "line": 0,
-                },
+                {"tick": line.get("tick"), "behaviour": line.get("behaviour"), "rows": self.tree.rows()},
             )
+        if want(JAUS_IN):
+            for item in line.get("inbound") or ():
+                yield JAUS_IN, t, decode_datagram(item, "in")
+        if want(JAUS_OUT):
+            for item in line.get("outbound") or ():
+                yield JAUS_OUT, t, {"t": t, **decode_datagram(item, "out")}
+        if want(LOG):
+            for event in line.get("events") or ():
+                yield LOG, t, _log_message(t, event)
         truth_json = truth_to_json(truth) if truth is not None else None
-        if truth_json is not None:
+        if truth_json is not None and want(TRUTH):
             yield TRUTH, t, truth_json
-        if not self._scene_sent and self.stairs is not None:
+        if not self._scene_sent and self.stairs is not None and want(STAIRS):
             yield STAIRS, t, {"deletions": [], "entities": [self._staircase(t)]}
-        self._scene_sent = True
-        yield ROBOT, t, {"deletions": [], "entities": [self._robot(t, frame, truth_json)]}
+            self._scene_sent = True
+        if want(ROBOT):
+            yield ROBOT, t, {"deletions": [], "entities": [self._robot(t, frame, truth_json)]}
 
     # -- the 3D scene: the stair frame (x along the flight from riser 1, z up), side view ---------------
     def _staircase(self, t: float) -> dict[str, Any]:
@@ -344,7 +374,7 @@ class ChannelMapper:
                 {
                     "pose": {
                         "position": _vec((x0 + depth / 2) * IN_TO_M, 0.0, k * rise / 2 * IN_TO_M),
-                        "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0},
+                        "orientation": _IDENTITY,
                     },
                     "size": _vec(depth * IN_TO_M, width * IN_TO_M, k * rise * IN_TO_M),
                     "color": _rgba(0.65, 0.6, 0.5, 1.0),
@@ -387,7 +417,10 @@ class ChannelMapper:
         def flipper(sign: int, phi: float) -> list[dict[str, float]]:
             ph = math.radians(phi)
             axle = (sign * half, r)
-            tip = (axle[0] + sign * p.flipper_length_in * math.cos(ph), r + p.flipper_length_in * math.sin(ph))
+            tip = (
+                axle[0] + sign * p.flipper_length_in * math.cos(ph),
+                r + p.flipper_length_in * math.sin(ph),
+            )
             return [at(*axle), at(*tip)]
 
         centre = at(0.0, r)
@@ -399,7 +432,7 @@ class ChannelMapper:
                 lines.append(
                     {
                         "type": 0,
-                        "pose": {"position": _vec(0.0, side, 0.0), "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}},
+                        "pose": {"position": _vec(0.0, side, 0.0), "orientation": _IDENTITY},
                         "thickness": 2 * r * IN_TO_M,
                         "scale_invariant": False,
                         "points": points,
@@ -407,7 +440,7 @@ class ChannelMapper:
                         "colors": [],
                         "indices": [],
                     }
-                )  # fmt: skip
+                )
         return {
             "timestamp": stamp(t),
             "frame_id": "stairs",
@@ -425,6 +458,20 @@ class ChannelMapper:
             "lines": lines,
             "texts": [],
         }
+
+
+def _log_message(t: float, event: dict[str, Any]) -> dict[str, Any]:
+    """One event of a tick (docs/trace_format.md, Events) as a ``foxglove.Log``."""
+    kind = str(event.get("event", ""))
+    detail = {k: v for k, v in event.items() if k != "event"}
+    return {
+        "timestamp": stamp(t),
+        "level": _LOG_LEVEL.get(kind, 2),
+        "message": f"{kind} {json.dumps(detail, separators=(',', ':'))}",
+        "name": "ipd",
+        "file": "",
+        "line": 0,
+    }
 
 
 def truth_to_json(truth: Any) -> dict[str, Any]:

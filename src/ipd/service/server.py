@@ -171,6 +171,21 @@ class JausProtocol(asyncio.DatagramProtocol):
 
 
 # ------------------------------------------------------------------------------------- the service
+def _fan_out(*groups: list[Callable[[dict[str, Any]], None]]) -> Callable[[dict[str, Any]], None] | None:
+    """One record callback for the tick from the trace writer's and the observers' (None if none)."""
+    sinks = [sink for group in groups for sink in group]
+    if not sinks:
+        return None
+    if len(sinks) == 1:
+        return sinks[0]
+
+    def record(line: dict[str, Any]) -> None:
+        for sink in sinks:
+            sink(line)
+
+    return record
+
+
 @dataclass
 class ServiceOptions:
     host: str = "127.0.0.1"
@@ -202,6 +217,9 @@ class Service:
         self.http: Any = (
             None  # optional read-only observer on this loop (ipd.observe.status_http.StatusServer)
         )
+        # More observers on this loop (ipd.observe.foxglove_live.FoxgloveServer): each is started
+        # and stopped with the service and handed every tick record by ``offer`` (it must not block).
+        self.observers: list[Any] = []
 
     def _network_setup(self, sock: socket.socket, log: Any) -> None:
         """Join the JAUS multicast group when the node pulses it; say once what a bind implies."""
@@ -253,11 +271,12 @@ class Service:
             tick_s=self.controller.profile.tick_s,
             virtual_time=self.options.virtual_time,
             speed=self.options.speed,
-            record=self.trace.write if self.trace else None,
+            record=_fan_out([self.trace.write] if self.trace else [], [o.offer for o in self.observers]),
             log=log_event,
         )
         self.loop_ = tick
         http = await self.http.start() if self.http is not None else None
+        observed = {o.name: await o.start() for o in self.observers}
         inbox = DatagramQueue(tick.now)
         tick.drain = inbox.drain
         transport, protocol = await loop.create_datagram_endpoint(
@@ -274,7 +293,7 @@ class Service:
             loop.add_signal_handler(sig, self._on_signal, sig.name)
         log.info("listening", bind=bound, node=str(self.controller.node.ipd), speed=self.options.speed)
         if self.options.print_address:
-            print(json.dumps({"bound": bound, **({"http": http} if http else {})}), flush=True)
+            print(json.dumps({"bound": bound, **({"http": http} if http else {}), **observed}), flush=True)
         reason = "shutdown"
         try:
             stats = await tick.run(self.stop, self.options.max_ticks)
@@ -298,6 +317,9 @@ class Service:
                 self.hardware.close()
             if self.http is not None:
                 await self.http.stop()
+            for observer in self.observers:
+                with contextlib.suppress(Exception):
+                    await observer.stop()
             summary = tick.stats.summary()
             summary.pop("histogram")
             log.info(
