@@ -292,7 +292,7 @@ class ChannelMapper:
         self.profile = profile
         self.tree = TreeView()
         self._scene_sent = False
-        self._tree_fresh = False
+        self._tree_fresh = True  # the first tick sends the tree (empty when none runs), then on change
         stairs = header.get("stairs") or None
         self.stairs = stairs if isinstance(stairs, dict) else None
         self.facing = -1 if header.get("start") == "top" or header.get("behaviour") == "descend" else 1
