@@ -37,7 +37,7 @@ SUBPROTOCOL = "foxglove.websocket.v1"
 MESSAGE_DATA = 0x01  # binary opcode of Message Data (ws-protocol spec)
 _DATA_HEADER = struct.Struct("<BIQ")  # opcode, subscription id, receive timestamp (ns), little-endian
 RECORD_QUEUE = 200  # ticks held between the tick and the pump: 10 s at 20 Hz
-CLIENT_QUEUE = 2000  # frames held for one client: about 2 s of every channel at 20 Hz
+CLIENT_QUEUE = 200  # frames held for one client: about 1 s of every channel at 20 Hz
 CLIENT_SEND_BUFFER = 64 * 1024  # bytes buffered per client (websockets and the kernel each) before it waits
 
 
@@ -79,11 +79,13 @@ class FoxgloveServer:
         profile: PlatformProfile = ANDROS,
         truth: Callable[[], Any] | None = None,
         record_queue: int = RECORD_QUEUE,
+        log_bound: bool = True,
     ) -> None:
         self.host, self.port = host, port
         self.header = dict(header or {})
         self.profile = profile
         self.truth = truth
+        self.log_bound = log_bound
         self.mapper = ChannelMapper(self.header, profile)
         self.channels: dict[int, Channel] = {i: c for i, c in enumerate(CHANNELS, 1) if c.live}
         self.ids = {c.topic: i for i, c in self.channels.items()}
@@ -129,7 +131,8 @@ class FoxgloveServer:
         host, port = sock.getsockname()[:2]
         self.bound = f"[{host}]:{port}" if ":" in host else f"{host}:{port}"
         self._pump = asyncio.get_running_loop().create_task(self._run_pump())
-        structlog.get_logger("ipd").info("foxglove", bind=self.bound, url=f"ws://{self.bound}")
+        if self.log_bound:  # the service's JSON log; ``ipd sim`` says it on stderr itself
+            structlog.get_logger("ipd").info("foxglove", bind=self.bound, url=f"ws://{self.bound}")
         return self.bound
 
     async def stop(self) -> None:
@@ -346,7 +349,7 @@ async def _live_sim(
         "seed": seed,
     }
     header = controller_header(ctrl, **world)
-    server = FoxgloveServer(host, port, header, profile=profile, truth=lambda: robot.truth)
+    server = FoxgloveServer(host, port, header, profile=profile, truth=lambda: robot.truth, log_bound=False)
     writer = TraceWriter(record, header=header, max_bytes=0) if record else None
     limit = default_max_time_s(params) if max_time_s is None else max_time_s
     max_ticks = math.ceil(limit * profile.tick_hz)
@@ -370,6 +373,9 @@ async def _live_sim(
     loop = TickLoop(ctrl, robot, tick_s=profile.tick_s, virtual_time=True, speed=speed, record=on_record)
     ocu = ScriptedOcu(ctrl, message, lambda: loop.t)
     loop.drain = ocu.drain
+    import ipd.trees.builders
+    import ipd.trees.runner  # noqa: F401  (imported now, not in the tick of the first Set Behavior)
+
     bound = await server.start()
     if on_bound is not None:
         on_bound(bound)
