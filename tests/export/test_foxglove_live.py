@@ -16,6 +16,7 @@ import pytest
 from foxglove_helpers import IPD_EXE, WALL_TIMEOUT_S, FoxgloveClient, ipd
 
 import jaus_codec as jc
+from ipd.observe.replay import load_trace
 
 pytest.importorskip("websockets")
 
@@ -79,7 +80,13 @@ def test_a_stuck_client_never_delays_a_tick(tmp_path: Path) -> None:
     assert live["client_dropped"] > 0  # the stuck client's own queue overflowed
     ticks = [m["tick"] for _, m in reader.messages["/ipd/lifecycle"]]
     assert ticks == list(range(ticks[0], 300)) and ticks[0] < 100
-    assert reader.messages["/ipd/tree"][0][1]["tick"] == ticks[0]  # the tree from the first tick seen
+    # the tree: the last one at once on subscribing, then on each status change (values at most
+    # twice a second), each message the tree the trace folds back for its tick
+    trace = load_trace(tmp_path / "live.jsonl")
+    trees = [m for _, m in reader.messages["/ipd/tree"]]
+    assert trees[0]["tick"] <= ticks[0] and len(trees) < len(ticks)
+    for message in trees:
+        assert message["rows"] == trace.tree_rows(message["tick"])
     # what the reader saw live is what the trace holds for those ticks
     lines = [json.loads(x) for x in (tmp_path / "live.jsonl").read_text().splitlines()]
     frames = {x["tick"]: x["frame"] for x in lines if x["kind"] == "tick"}

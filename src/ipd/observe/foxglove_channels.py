@@ -293,6 +293,7 @@ class ChannelMapper:
         self.tree = TreeView()
         self._scene_sent = False
         self._tree_fresh = True  # the first tick sends the tree (empty when none runs), then on change
+        self._tree_dirty = False
         stairs = header.get("stairs") or None
         self.stairs = stairs if isinstance(stairs, dict) else None
         self.facing = -1 if header.get("start") == "top" or header.get("behaviour") == "descend" else 1
@@ -336,12 +337,12 @@ class ChannelMapper:
             # a number for the Plot panel's stage timeline: protocol + stage / 10 (1.3 = A1.3), 0 idle
             message["stage_index"] = (line.get("protocol") or 0) + stage / 10.0 if stage else 0.0
             yield LIFECYCLE, t, message
-        if tree_changed and want(TREE):
-            yield (
-                TREE,
-                t,
-                {"tick": line.get("tick"), "behaviour": line.get("behaviour"), "rows": self.tree.rows()},
-            )
+        if want(TREE) and (tree_changed or self._tree_dirty):
+            rows = self.tree.rows()
+            self._tree_dirty = False
+            yield TREE, t, {"tick": line.get("tick"), "behaviour": line.get("behaviour"), "rows": rows}
+        elif tree_changed:
+            self._tree_dirty = True  # not wanted this tick: sent the next tick it is
         if want(JAUS_IN):
             for item in line.get("inbound") or ():
                 yield JAUS_IN, t, decode_datagram(item, "in")

@@ -19,6 +19,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import json
+import math
 import socket
 import struct
 import time
@@ -30,14 +31,16 @@ from typing import Any
 import structlog
 
 from ipd.core.profile import ANDROS, PlatformProfile
-from ipd.observe.foxglove_channels import CHANNELS, STAIRS, Channel, ChannelMapper, encode, time_ns
-from ipd.observe.status_http import StatusBindError
+from ipd.observe.foxglove_channels import CHANNELS, STAIRS, TREE, Channel, ChannelMapper, encode, time_ns
+from ipd.observe.status_http import PAGE_REFRESH_MS, StatusBindError
 
 SUBPROTOCOL = "foxglove.websocket.v1"
 MESSAGE_DATA = 0x01  # binary opcode of Message Data (ws-protocol spec)
 _DATA_HEADER = struct.Struct("<BIQ")  # opcode, subscription id, receive timestamp (ns), little-endian
 RECORD_QUEUE = 200  # ticks held between the tick and the pump: 10 s at 20 Hz
 CLIENT_QUEUE = 200  # frames held for one client: about 1 s of every channel at 20 Hz
+LATCHED = frozenset({STAIRS.topic, TREE.topic})  # state, not a stream: sent at once on subscribing
+TREE_PERIOD_S = PAGE_REFRESH_MS / 1000  # the tree's values live at most this often (statuses at once)
 CLIENT_SEND_BUFFER = 64 * 1024  # bytes buffered per client (websockets and the kernel each) before it waits
 
 
@@ -92,8 +95,10 @@ class FoxgloveServer:
         self.records: deque[tuple[dict[str, Any], Any]] = deque(maxlen=record_queue)
         self.stats = LiveStats()
         self.clients: list[_Client] = []
-        self.latched: dict[int, tuple[int, bytes]] = {}  # channel id -> (ns, payload): the staircase
+        self.latched: dict[int, tuple[int, bytes]] = {}  # channel id -> (ns, payload) of LATCHED
         self.bound: str | None = None
+        self._tree_statuses: str | None = None
+        self._tree_t = -math.inf
         self._event: asyncio.Event | None = None
         self._pump: asyncio.Task[None] | None = None
         self._server: Any = None
@@ -163,20 +168,31 @@ class FoxgloveServer:
             self._publish(record, truth)
             self.stats.pump_s += time.perf_counter() - start
 
-    def _wanted(self) -> set[str]:
-        wanted = {STAIRS.topic}  # latched: kept for clients that subscribe later
+    def _wanted(self, record: dict[str, Any]) -> set[str]:
+        wanted = {STAIRS.topic}  # built once, whoever listens: latched for clients that come later
         for client in self.clients:
             wanted.update(self.channels[c].topic for c in client.by_channel)
+        if TREE.topic in wanted and not self._tree_due(record):
+            wanted.discard(TREE.topic)
         return wanted
 
+    def _tree_due(self, record: dict[str, Any]) -> bool:
+        """The tree live: on every change of a node's status, else (values, feedback) at most once a
+        status-page refresh period, as a person watching reads it; files keep every change."""
+        if record.get("tree_nodes") is not None or record.get("tree") != self._tree_statuses:
+            return True
+        return float(record["t"]) - self._tree_t >= TREE_PERIOD_S
+
     def _publish(self, record: dict[str, Any], truth: Any) -> None:
-        wanted = self._wanted()
+        wanted = self._wanted(record)
         for channel, t, message in self.mapper.tick(record, truth, wanted=wanted):
             cid = self.ids[channel.topic]
             ns, payload = time_ns(t), encode(message)
             self.stats.messages += 1
-            if channel is STAIRS:
+            if channel.topic in LATCHED:
                 self.latched[cid] = (ns, payload)
+            if channel is TREE:
+                self._tree_statuses, self._tree_t = record.get("tree"), t
             for client in self.clients:
                 sub = client.by_channel.get(cid)
                 if sub is not None:
@@ -322,8 +338,6 @@ async def _live_sim(
     start_heading_deg: float | None,
     max_time_s: float | None,
 ) -> dict[str, Any]:
-    import math
-
     from ipd.hardware.sim import SimulatedRobot
     from ipd.service.controller import Controller
     from ipd.service.recording import ScriptedOcu, controller_header, set_behavior_message
