@@ -101,8 +101,10 @@ def test_the_scene_has_the_stairs_once_and_the_robot_every_tick(climb: tuple[Pat
         assert math.isclose(sum(v * v for v in q.values()), 1.0, rel_tol=1e-9)
         # a nose-up pitch about +y is negative: q = (0, sin(-theta/2), 0, cos(-theta/2)), facing +x
         assert math.isclose(math.degrees(-2 * math.atan2(q["y"], q["w"])), tr["pitch_deg"], abs_tol=1e-6)
-        front = robot["lines"][0]["points"]
-        assert math.isclose(math.dist(*[(p["x"], p["z"]) for p in front]), 16.0 * 0.0254)  # flipper length
+        front = robot["lines"][0]["points"]  # a line list: axle, tip on one side, then the other
+        for axle, tip in (front[:2], front[2:]):
+            length = math.dist((axle["x"], axle["z"]), (tip["x"], tip["z"]))
+            assert math.isclose(length, 16.0 * 0.0254, abs_tol=2e-4)  # the profile's flipper, to 0.1 mm
 
 
 def test_the_mcap_replays_and_plots_like_the_trace(climb: tuple[Path, Path, dict], tmp_path: Path) -> None:

@@ -72,10 +72,11 @@ def test_a_stuck_client_never_delays_a_tick(tmp_path: Path) -> None:
     summary = json.loads(out.splitlines()[-1])
     live = summary["foxglove"]
     assert summary["ticks"] == 300 and summary["reason"] == "timeout"
-    # A tick that waited for the stuck client would wait for good (it never reads again): every tick
-    # from about the 40th on would be late. A shared machine deschedules a process now and then, so
-    # a stray late or overrun tick is the machine's, not the server's: allow 2 % of them.
-    assert live["overruns"] + live["late_ticks"] <= 6
+    # A tick that waited for the stuck client would wait for good (it never reads again): the run
+    # would not end, or every tick from about the 40th on would be late. A loaded shared machine
+    # starves the process now and then (tens of late ticks of 300 seen with 8 jobs on 2 cores), so
+    # the bound is the one a waiting tick breaks: fewer than half the ticks late or overrun.
+    assert live["overruns"] + live["late_ticks"] < 300 // 2
     assert live["records"] == 300 and live["records_dropped"] == 0
     assert live["client_dropped"] > 0  # the stuck client's own queue overflowed
     ticks = [m["tick"] for _, m in reader.messages["/ipd/lifecycle"]]

@@ -256,7 +256,8 @@ _IDENTITY = {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}
 
 
 def _vec(x: float, y: float, z: float) -> dict[str, float]:
-    return {"x": x, "y": y, "z": z}
+    """A point in metres, to 0.1 mm (display only: far below what a 3D view shows of a robot)."""
+    return {"x": round(x, 4), "y": round(y, 4), "z": round(z, 4)}
 
 
 def _rgba(r: float, g: float, b: float, a: float = 1.0) -> dict[str, float]:
@@ -412,36 +413,32 @@ class ChannelMapper:
         nx, nz = -f * math.sin(th), math.cos(th)
         half, r = p.chassis_length_in / 2, p.track_radius_in
 
-        def at(a: float, b: float) -> dict[str, float]:  # body (forward a, up b) -> world, metres
-            return _vec((x + a * ux + b * nx) * IN_TO_M, 0.0, (z + a * uz + b * nz) * IN_TO_M)
+        y_half = 12.0 * IN_TO_M  # display only: the flippers drawn on both sides of the chassis
 
-        def flipper(sign: int, phi: float) -> list[dict[str, float]]:
+        def at(a: float, b: float, y: float) -> dict[str, float]:  # body (forward a, up b) -> metres
+            return _vec((x + a * ux + b * nx) * IN_TO_M, y, (z + a * uz + b * nz) * IN_TO_M)
+
+        def flipper(sign: int, phi: float, color: dict[str, float]) -> dict[str, Any]:
+            """One flipper as a line list: axle to tip on each side (type 2, LINE_LIST)."""
             ph = math.radians(phi)
             axle = (sign * half, r)
             tip = (
                 axle[0] + sign * p.flipper_length_in * math.cos(ph),
                 r + p.flipper_length_in * math.sin(ph),
             )
-            return [at(*axle), at(*tip)]
+            return {
+                "type": 2,
+                "pose": {"position": _vec(0.0, 0.0, 0.0), "orientation": _IDENTITY},
+                "thickness": 2 * r * IN_TO_M,
+                "scale_invariant": False,
+                "points": [at(*end, y) for y in (-y_half, y_half) for end in (axle, tip)],
+                "color": color,
+                "colors": [],
+                "indices": [],
+            }
 
-        centre = at(0.0, r)
-        y_half = 12.0 * IN_TO_M  # display only: the flippers drawn beside the chassis
-        front, rear = flipper(1, phi_f), flipper(-1, phi_r)
-        lines = []
-        for points, color in ((front, _rgba(0.9, 0.3, 0.1)), (rear, _rgba(0.1, 0.4, 0.9))):
-            for side in (-y_half, y_half):
-                lines.append(
-                    {
-                        "type": 0,
-                        "pose": {"position": _vec(0.0, side, 0.0), "orientation": _IDENTITY},
-                        "thickness": 2 * r * IN_TO_M,
-                        "scale_invariant": False,
-                        "points": points,
-                        "color": color,
-                        "colors": [],
-                        "indices": [],
-                    }
-                )
+        centre = at(0.0, r, 0.0)
+        lines = [flipper(1, phi_f, _rgba(0.9, 0.3, 0.1)), flipper(-1, phi_r, _rgba(0.1, 0.4, 0.9))]
         return {
             "timestamp": stamp(t),
             "frame_id": "stairs",

@@ -278,8 +278,8 @@ def render(mcap_path: str, png_path: str, dpi: int = 80) -> None:
         ]
         shade = 0.25 + 0.6 * k / max(1, len(robots) - 1)
         scene.add_patch(Polygon(corners, closed=True, alpha=0.5, color=(0.2, shade * 0.8, 0.2)))
-        for line in robot["lines"][::2]:
-            xs, zs = [pt["x"] for pt in line["points"]], [pt["z"] for pt in line["points"]]
+        for line in robot["lines"]:  # a line list: axle to tip, one side (the other is behind it)
+            xs, zs = [pt["x"] for pt in line["points"][:2]], [pt["z"] for pt in line["points"][:2]]
             c = line["color"]
             scene.plot(xs, zs, color=(c["r"], c["g"], c["b"]), lw=2)
     scene.autoscale_view()
