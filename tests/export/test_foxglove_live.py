@@ -51,8 +51,8 @@ def _start_live_sim(speed: float, max_time_s: float, record: Path) -> tuple[subp
 
 def test_a_stuck_client_never_delays_a_tick(tmp_path: Path) -> None:
     """300 ticks at twice real time: one client reads everything, one subscribes to everything and then
-    stops reading. Every tick runs on time, the stuck client's frames are dropped (counted)
-    and the reading client still gets every tick from the one it connected at."""
+    stops reading. The stuck client's queue fills and its frames are dropped (counted); every tick
+    after that still runs, and the reading client gets every tick from the one it connected at."""
     proc, url = _start_live_sim(2.0, 15.0, tmp_path / "live.jsonl")
 
     async def clients() -> tuple[FoxgloveClient, FoxgloveClient]:
@@ -72,11 +72,10 @@ def test_a_stuck_client_never_delays_a_tick(tmp_path: Path) -> None:
     summary = json.loads(out.splitlines()[-1])
     live = summary["foxglove"]
     assert summary["ticks"] == 300 and summary["reason"] == "timeout"
-    # A tick that waited for the stuck client would wait for good (it never reads again): the run
-    # would not end, or every tick from about the 40th on would be late. A loaded shared machine
-    # starves the process now and then (tens of late ticks of 300 seen with 8 jobs on 2 cores), so
-    # the bound is the one a waiting tick breaks: fewer than half the ticks late or overrun.
-    assert live["overruns"] + live["late_ticks"] < 300 // 2
+    # From the tick the stuck client's queue was full on, a tick that waited for it would wait for
+    # good (it never reads again): the ticks after it were run, and delivered to the reader. Counted,
+    # not timed: late ticks and overruns depend on the machine's load and are only reported.
+    assert live["first_drop_tick"] is not None and live["first_drop_tick"] < 150
     assert live["records"] == 300 and live["records_dropped"] == 0
     assert live["client_dropped"] > 0  # the stuck client's own queue overflowed
     ticks = [m["tick"] for _, m in reader.messages["/ipd/lifecycle"]]

@@ -41,6 +41,7 @@ RECORD_QUEUE = 200  # ticks held between the tick and the pump: 10 s at 20 Hz
 CLIENT_QUEUE = 200  # frames held for one client: about 1 s of every channel at 20 Hz
 LATCHED = frozenset({STAIRS.topic, TREE.topic})  # state, not a stream: sent at once on subscribing
 TREE_PERIOD_S = PAGE_REFRESH_MS / 1000  # the tree's values live at most this often (statuses at once)
+STOP_FLUSH_S = 1.0  # on stop, how long reading clients get to take their last frames
 CLIENT_SEND_BUFFER = 64 * 1024  # bytes buffered per client (websockets and the kernel each) before it waits
 
 
@@ -55,8 +56,9 @@ class LiveStats:
     messages: int = 0  # messages built by the pump
     frames: int = 0  # frames queued to clients
     client_dropped: int = 0  # frames dropped from a full client queue (a slow or stuck client)
+    first_drop_tick: int | None = None  # the tick whose frame a client's full queue first dropped
     clients: int = 0
-    pump_s: float = 0.0  # CPU-side time the pump spent building and queueing (benchmarks)
+    pump_s: float = 0.0  # time the pump spent building and queueing, perf_counter (benchmarks)
 
 
 @dataclass
@@ -148,6 +150,10 @@ class FoxgloveServer:
                 await self._pump
             self._pump = None
         if self._server is not None:
+            loop = asyncio.get_running_loop()
+            end = loop.time() + STOP_FLUSH_S
+            while any(c.queue for c in self.clients) and loop.time() < end:
+                await asyncio.sleep(0.01)
             self._server.close()
             with contextlib.suppress(Exception):
                 await asyncio.wait_for(self._server.wait_closed(), 2.0)
@@ -159,10 +165,14 @@ class FoxgloveServer:
         while True:
             await self._event.wait()
             self._event.clear()
-            self._drain_records()
+            while self.records:  # one record at a time: a tick that falls due runs in between
+                self._drain_records(1)
+                await asyncio.sleep(0)
 
-    def _drain_records(self) -> None:
-        while self.records:
+    def _drain_records(self, limit: int | None = None) -> None:
+        done = 0
+        while self.records and (limit is None or done < limit):
+            done += 1
             record, truth = self.records.popleft()
             start = time.perf_counter()
             self._publish(record, truth)
@@ -196,12 +206,16 @@ class FoxgloveServer:
             for client in self.clients:
                 sub = client.by_channel.get(cid)
                 if sub is not None:
-                    self._queue(client, _DATA_HEADER.pack(MESSAGE_DATA, sub, ns) + payload)
+                    self._queue(
+                        client, _DATA_HEADER.pack(MESSAGE_DATA, sub, ns) + payload, record.get("tick")
+                    )
 
-    def _queue(self, client: _Client, frame: bytes) -> None:
+    def _queue(self, client: _Client, frame: bytes, tick: int | None = None) -> None:
         if len(client.queue) == client.queue.maxlen:
             client.dropped += 1
             self.stats.client_dropped += 1
+            if self.stats.first_drop_tick is None:
+                self.stats.first_drop_tick = tick
         client.queue.append(frame)
         self.stats.frames += 1
         client.ready.set()
