@@ -150,6 +150,11 @@ def test_format_flag_allows_another_suffix_and_a_bad_trace_is_exit_2(
     bad.write_text('{"version": 2, "kind": "header"}\n{"kind": "tick", "tick": 0}\n')
     done = ipd("export", str(bad), "-o", str(tmp_path / "bad.mcap"))
     assert done.returncode == 2 and len(done.stderr.strip().splitlines()) == 1
+    binary = tmp_path / "binary.jsonl"
+    binary.write_bytes(bytes(range(256)) * 4)
+    done = ipd("export", str(binary), "-o", str(tmp_path / "binary.mcap"))
+    assert done.returncode == 2 and "not a text file" in done.stderr
+    assert not (tmp_path / "binary.mcap").exists()  # nothing half-written left behind
     junk = tmp_path / "junk.mcap"
     junk.write_bytes(b"\x89MCAP0\r\n" + b"\x00" * 64)
     done = ipd("replay", str(junk))

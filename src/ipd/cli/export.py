@@ -56,19 +56,26 @@ def run(args: argparse.Namespace) -> int:
 
     if Path(args.output).resolve() == Path(args.trace).resolve():
         raise UsageError(f"-o {args.output}: is the trace itself")
+    out = Path(args.output)
+    existed = out.exists()
     try:
         report = export_mcap(args.trace, args.output)
-    except TraceError as exc:
-        raise UsageError(str(exc)) from None
-    except OSError as exc:
+    except (TraceError, OSError, UnicodeDecodeError) as exc:
+        if not existed and out.is_file():  # no half-written file left behind (never a device)
+            out.unlink()
+        if isinstance(exc, TraceError):
+            raise UsageError(str(exc)) from None
+        if isinstance(exc, UnicodeDecodeError):
+            raise UsageError(f"{args.trace}: not a text file (a trace is JSON lines)") from None
         raise UsageError(f"-o {args.output}: {exc.strerror or exc}") from None
-    out = report.as_json()
+    figures = report.as_json()
     if args.json:
-        print(json.dumps(out))
+        print(json.dumps(figures))
     else:
+        f = figures
         print(
-            f"{out['output']}: {out['ticks']} ticks ({out['duration_s']:.1f} s), {out['messages']} messages, "
-            f"{out['bytes'] / 1e6:.2f} MB; world's truth: {out['truth']}"
+            f"{f['output']}: {f['ticks']} ticks ({f['duration_s']:.1f} s), {f['messages']} messages, "
+            f"{f['bytes'] / 1e6:.2f} MB; world's truth: {f['truth']}"
         )
     if report.truth.startswith("to tick"):
         print(
