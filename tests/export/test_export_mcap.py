@@ -107,12 +107,15 @@ def test_the_scene_has_the_stairs_once_and_the_robot_every_tick(climb: tuple[Pat
             assert math.isclose(length, 16.0 * 0.0254, abs_tol=2e-4)  # the profile's flipper, to 0.1 mm
 
 
-def test_the_mcap_replays_and_plots_like_the_trace(climb: tuple[Path, Path, dict], tmp_path: Path) -> None:
+def test_the_mcap_replays_draws_and_plots_like_the_trace(climb: tuple[Path, Path, dict], tmp_path: Path) -> None:
     trace_path, out, _ = climb
     done = ipd("replay", str(out), "--json")
     assert done.returncode == 0, done.stderr
     report = json.loads(done.stdout)
     assert report["identical"] is True and report["ticks"] == len(load_trace(trace_path).ticks)
+    dots = [ipd("dot", "--trace", str(path), "--tick", "300") for path in (trace_path, out)]
+    assert dots[0].returncode == dots[1].returncode == 0
+    assert dots[0].stdout == dots[1].stdout and "tick 300" in dots[0].stdout
     png = tmp_path / "plot.png"
     done = ipd("plot", str(out), "-o", str(png))
     assert done.returncode == 0, done.stderr
