@@ -107,7 +107,9 @@ def test_the_scene_has_the_stairs_once_and_the_robot_every_tick(climb: tuple[Pat
             assert math.isclose(length, 16.0 * 0.0254, abs_tol=2e-4)  # the profile's flipper, to 0.1 mm
 
 
-def test_the_mcap_replays_draws_and_plots_like_the_trace(climb: tuple[Path, Path, dict], tmp_path: Path) -> None:
+def test_the_mcap_replays_draws_and_plots_like_the_trace(
+    climb: tuple[Path, Path, dict], tmp_path: Path
+) -> None:
     trace_path, out, _ = climb
     done = ipd("replay", str(out), "--json")
     assert done.returncode == 0, done.stderr
