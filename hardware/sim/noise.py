@@ -25,13 +25,14 @@ class SimNoise:
     compass_incline_deg: float = 5.0
     tilt_sd_deg: float = 0.2  # TCM2 pitch and roll (engineering estimate)
     dwt_sd_v: float = 0.005  # DWT wiper noise before the TLC545 (engineering estimate)
+    ir_sd_far_counts: float | None = None  # IR noise at 80 cm (``IRNoise.sd_far_counts``; None: flat)
 
     @classmethod
     def none(cls) -> SimNoise:
         return cls(0.0, 0.0, 0.0, 0.0, 0.0, 5.0, 0.0, 0.0)
 
     def ir(self) -> IRNoise:
-        return IRNoise(self.ir_sd_counts, self.ir_spike_prob, self.ir_update_jitter)
+        return IRNoise(self.ir_sd_counts, self.ir_spike_prob, self.ir_update_jitter, self.ir_sd_far_counts)
 
 
 @dataclass(frozen=True, slots=True)

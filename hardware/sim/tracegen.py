@@ -20,7 +20,6 @@ reports. Pure and seeded.
 from __future__ import annotations
 
 import csv
-import itertools
 import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -31,6 +30,7 @@ import numpy as np
 from ipd.core.ir_model import GP2D12Model, IRNoise
 from ipd.core.profile import ANDROS, PlatformProfile
 from ipd.core.stair_geometry import Staircase
+from ipd.core.stair_surface import StairSurface, SurfaceSpec, beam_ray, chassis_line, support_edge
 
 Mode = Literal["flight", "ascend", "descend"]
 MAX_RANGE_IN = 40.0
@@ -55,6 +55,15 @@ class TraceSpec:
     noise_sd_counts: float = 0.7
     spike_prob: float = 0.0
     seed: int = 0
+    # Issue 12's disturbances of a real building (``ipd.core.stair_surface``); all off by default.
+    texture_rms_in: float = 0.0  # carpet-like texture on treads, floor and landing
+    overhang_in: float = 0.0  # square-edged nosing projection past the riser face
+    nosing_radius_in: float = 0.0  # rounding of the nosing's top front corner
+    noise_far_counts: float | None = None  # GP2D12 noise at the far end of its range (None: flat)
+
+    def surface(self) -> SurfaceSpec:
+        """The surface this run's flight has; its texture is seeded from ``seed`` (fixed to it)."""
+        return SurfaceSpec(self.texture_rms_in, self.seed ^ 0x5EED, self.overhang_in, self.nosing_radius_in)
 
 
 @dataclass(frozen=True, slots=True)
@@ -104,42 +113,6 @@ class Trace:
                 )
 
 
-def _upper_hull(points: list[tuple[float, float]]) -> list[tuple[float, float]]:
-    hull: list[tuple[float, float]] = []
-    for p in points:
-        while len(hull) >= 2:
-            (x1, z1), (x2, z2) = hull[-2], hull[-1]
-            if (x2 - x1) * (p[1] - z1) - (z2 - z1) * (p[0] - x1) >= 0:  # not a right turn
-                hull.pop()
-            else:
-                break
-        hull.append(p)
-    return hull
-
-
-def chassis_line(stairs: Staircase, xc: float, length: float) -> tuple[float, float]:
-    """(z at xc, pitch rad) of a plank of ``length`` centred over ``xc`` resting on the profile."""
-    (x1, z1), (x2, z2) = _support_edge(stairs, xc, length)
-    slope = (z2 - z1) / (x2 - x1)
-    return z1 + slope * (xc - x1), math.atan(slope)
-
-
-def _support_edge(stairs: Staircase, xc: float, length: float) -> tuple[tuple[float, float], ...]:
-    """The hull edge under ``xc`` (two support points)."""
-    xl, xr = xc - length / 2, xc + length / 2
-    pts = [(xl, stairs.height(xl))]
-    for k in range(1, stairs.steps + 1):
-        x = stairs.x0_in + (k - 1) * stairs.run_in
-        if xl < x < xr:
-            pts += [(x, (k - 1) * stairs.rise_in), (x, k * stairs.rise_in)]
-    pts.append((xr, stairs.height(xr)))
-    hull = _upper_hull(pts)
-    for a, b in itertools.pairwise(hull):
-        if a[0] <= xc <= b[0] and b[0] > a[0]:
-            return a, b
-    return (xl, stairs.height(xc)), (xr, stairs.height(xc))  # pragma: no cover
-
-
 class ChassisPose:
     """Where the chassis rests for a centre position ``xc``: (z of the contact line under the centre,
     pitch in the stair frame), with the flippers doing what the protocols make them do.
@@ -183,7 +156,7 @@ class ChassisPose:
                 return ez + math.tan(th) * (xc - ex), th
         # The plank's horizontal span at the last pitch (a fixed point: the pitch changes slowly).
         span = self.length * math.cos(th_prev or 0.0)
-        a, b = _support_edge(self.stairs, xc, span)
+        a, b = support_edge(self.stairs, xc, span)
         target = math.atan((b[1] - a[1]) / (b[0] - a[0]))
         if self.mode == "ascend" and target < self.beta - 1e-9:
             target = max(target, self._flipper_contact(xc, a))
@@ -227,9 +200,7 @@ class _Sensor:
         self.offset, self.height = offset, height
 
     def ray(self, xc: float, zc: float, th: float) -> tuple[float, float, float, float]:
-        c, s = math.cos(th), math.sin(th)
-        fx, fz = xc + self.offset * c, zc + self.offset * s
-        return fx - self.height * s, fz + self.height * c, s, -c
+        return beam_ray(xc, zc, th, self.offset, self.height)
 
 
 def _speed_factor(rng: np.random.Generator, var: float):
@@ -247,7 +218,8 @@ def _speed_factor(rng: np.random.Generator, var: float):
 def generate(spec: TraceSpec, profile: PlatformProfile = ANDROS) -> Trace:
     """Simulate one run at the profile's tick rate; see the module docstring."""
     rng = np.random.default_rng(spec.seed)
-    stairs = Staircase(spec.rise_in, spec.run_in, spec.steps, 0.0)
+    surface = StairSurface(Staircase(spec.rise_in, spec.run_in, spec.steps, 0.0), spec.surface())
+    stairs = surface.body_stairs()  # what the chassis rests on: the nosing edges
     length = profile.chassis_length_in
     half = length / 2
     d = -1.0 if spec.mode == "descend" else 1.0
@@ -272,7 +244,7 @@ def generate(spec: TraceSpec, profile: PlatformProfile = ANDROS) -> Trace:
         # End with the front beam mid-tread too: a crossing needs some travel past it to be seen.
         xg = x_goal + profile.ir_front_x_in * math.cos(beta)
         x_goal += (0.5 * spec.run_in - xg) % spec.run_in
-    noise = IRNoise(spec.noise_sd_counts, spec.spike_prob, 0.1)
+    noise = IRNoise(spec.noise_sd_counts, spec.spike_prob, 0.1, spec.noise_far_counts)
     models = [
         GP2D12Model(profile.gp2d12, noise, np.random.default_rng(rng.integers(1 << 32))) for _ in sensors
     ]
@@ -309,20 +281,20 @@ def generate(spec: TraceSpec, profile: PlatformProfile = ANDROS) -> Trace:
         pitch.append(math.degrees(th))
         for i, sensor in enumerate(sensors):
             px, pz, dx, dz = sensor.ray(xc, zc, th)
-            dist = stairs.raycast(px, pz, dx, dz, MAX_RANGE_IN)
+            dist = surface.raycast(px, pz, dx, dz, MAX_RANGE_IN)
             counts = models[i].sample(t, dist)
             (fa if i == 0 else ra).append(counts)
             (fi if i == 0 else ri).append(dist if math.isfinite(dist) else MAX_RANGE_IN)
             # Which side of the beam each nosing is on; a sign change is a crossing.
             side = []
             for k in range(1, n_nosings + 1):
-                nx, nz = stairs.nosing(k)
+                nx, nz = surface.nosing(k)
                 side.append((nx - px) * dz - (nz - pz) * dx)
             old = sides[i]
             if old is not None:
                 for k in range(n_nosings):
                     if (old[k] < 0) != (side[k] < 0):
-                        nx, nz = stairs.nosing(k + 1)
+                        nx, nz = surface.nosing(k + 1)
                         along = (nx - px) * dx + (nz - pz) * dz
                         seen = min(abs(along - dist), abs(along - prev_dist[i]))
                         if seen < 1.0:  # the beam sees that nosing (not occluded)

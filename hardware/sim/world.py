@@ -21,6 +21,7 @@ from ipd.core.frames import NEVER, ActuatorCommand, SensorFrame
 from ipd.core.ir_model import GP2D12Model
 from ipd.core.profile import ANDROS, PlatformProfile
 from ipd.core.stair_geometry import Staircase, StairParams
+from ipd.core.stair_surface import StairSurface, SurfaceSpec
 from ipd.hardware.sim.body import BodyPose, StairTerrain
 from ipd.hardware.sim.link import ActuationLink
 from ipd.hardware.sim.noise import Disturbance, LinearSlip, SensorDropout, SimNoise, YawSlip
@@ -121,6 +122,7 @@ class SimulatedRobot:
         disturbances: Sequence[Disturbance] = (),
         start_front_flipper_deg: float = 0.0,
         start_rear_flipper_deg: float = 0.0,
+        surface: SurfaceSpec | None = None,
     ) -> None:
         if direction not in ("ascend", "descend"):
             raise ValueError(f"direction must be 'ascend' or 'descend', not {direction!r}")
@@ -129,6 +131,9 @@ class SimulatedRobot:
         self.profile = profile
         self.noise = noise if noise is not None else SimNoise()
         self.stair = Staircase.from_params(params, x0_in=0.0)
+        # What the beams see (issue 12: texture, nosing overhang and rounding; ideal by default).
+        # The body still rests on the ideal profile: an overhang moves the nosings by ~1 in.
+        self.surface = StairSurface(self.stair, surface)
         self.facing = 1 if direction == "ascend" else -1
         self.terrain = StairTerrain(self.stair, self.facing)
         self.body = BodyPose(self.terrain, profile)
@@ -434,7 +439,7 @@ class SimulatedRobot:
         # IR stair counter: the board polls both GP2D12s through the TLC545 every tick (thesis 2.3.1).
         if not (drops and self._dropped("ir", t)):
             c, s = math.cos(self._theta), math.sin(self._theta)
-            w, f, cast, sc, zc = p.ir_height_in, self.facing, self.stair.raycast, self._s, self._zc
+            w, f, cast, sc, zc = p.ir_height_in, self.facing, self.surface.raycast, self._s, self._zc
             bx, bz = f * s, -c  # the beam, stair frame
             uf, ur = p.ir_front_x_in, p.ir_rear_x_in
             d_front = cast(f * (sc + uf * c - w * s), zc + uf * s + w * c, bx, bz, _IR_MAX_RANGE_IN)

@@ -18,11 +18,24 @@ from ipd.core.profile import GP2D12Calibration
 
 @dataclass(frozen=True, slots=True)
 class IRNoise:
-    """Noise of one reading: Gaussian in ADC counts, plus rare single-sample spikes."""
+    """Noise of one reading: Gaussian in ADC counts, plus rare single-sample spikes.
+
+    ``sd_far_counts``: the sd at the far end of the datasheet range (80 cm), growing linearly in
+    distance from ``sd_counts`` at its near end (10 cm): the reflected spot dims with range, so the
+    output's noise grows (issue 12: 0.5-2 counts). ``None``: the same sd at every range.
+    """
 
     sd_counts: float = 0.7
     spike_prob: float = 0.0
     update_jitter: float = 0.1  # relative jitter of the sensor's own refresh period
+    sd_far_counts: float | None = None
+
+    def sd_at(self, distance_in: float, cal: GP2D12Calibration) -> float:
+        """The noise sd in counts at ``distance_in``."""
+        if self.sd_far_counts is None:
+            return self.sd_counts
+        w = (distance_in - cal.range_min_in) / (cal.range_max_in - cal.range_min_in)
+        return self.sd_counts + (self.sd_far_counts - self.sd_counts) * min(max(w, 0.0), 1.0)
 
 
 class GP2D12Model:
@@ -58,7 +71,8 @@ class GP2D12Model:
                 d_at = self._prev_d + (d - self._prev_d) * min(max(w, 0.0), 1.0)
             else:
                 d_at = d
-            counts = gp2d12_adc(d_at, self.cal) + self.noise.sd_counts * float(self.rng.standard_normal())
+            sd = self.noise.sd_counts if self.noise.sd_far_counts is None else self.noise.sd_at(d_at, self.cal)
+            counts = gp2d12_adc(d_at, self.cal) + sd * float(self.rng.standard_normal())
             if self.noise.spike_prob and float(self.rng.random()) < self.noise.spike_prob:
                 counts = float(self.rng.integers(self.cal.adc_min, self.cal.adc_max + 1))
             self._held = int(min(max(round(counts), 0), self.cal.adc_max))

@@ -1,0 +1,236 @@
+"""The stair surface a GP2D12 beam meets, and the chassis resting on the stair (thesis appendix B).
+
+One home for the beam-vs-stair geometry shared by the trace generator (``ipd.hardware.sim.tracegen``),
+the kinematic world (``ipd.hardware.sim.world``) and the stair-position estimator
+(``ipd.core.stair_estimator``):
+
+* :class:`StairSurface`: the profile of a real flight, as issue 12 lists what a building adds to
+  appendix B's two perpendicular lines: a **nosing overhang** (the tread projects ``overhang_in``
+  past the riser face, square edged, ``nosing_thickness_in`` thick; building codes allow up to
+  1.25 in), a **rounded nosing** (radius ``nosing_radius_in`` on the top front corner) and a
+  **surface texture** fixed to the treads, the floor and the landing (carpet: a seeded band-limited
+  height profile of ``texture_rms_in`` RMS, a function of the horizontal position, so the robot
+  sees the same texture when it passes the same place again). With all three zero it is exactly
+  :meth:`Staircase.raycast`.
+* :func:`chassis_line`: a rigid plank of the chassis length resting on the upper convex hull of the
+  nosings, the floor and the landing (on the flight: the stair line through the nosings, appendix
+  B's frame).
+* :func:`beam_ray`: the sensor position and its beam, perpendicular to the chassis (gamma = 90 deg,
+  appendix B's choice), for a sensor ``offset`` along the chassis and ``height`` above its line.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ipd.core.stair_geometry import Staircase
+
+# The texture is a sum of sinusoids whose wavelengths divide this length, so it is periodic with it
+# and can be tabulated once: 64 in is longer than any tread (12 in) plus the chassis (40 in).
+_TEXTURE_PERIOD_IN = 64.0
+_TEXTURE_STEP_IN = 0.02  # table spacing: 1/12 of the shortest wavelength below
+# Carpet pile and weave to the undulation of a floor: wavelengths 0.25-4 in.
+_TEXTURE_LAMBDA_IN = (0.25, 4.0)
+_TEXTURE_TERMS = 24
+_ARC_SEGMENTS = 6  # a rounded nosing as 6 chords: < 2 % of the radius off the arc
+
+
+@dataclass(frozen=True, slots=True)
+class SurfaceSpec:
+    """What a real flight adds to appendix B's profile (issue 12); all zero = the ideal profile."""
+
+    texture_rms_in: float = 0.0  # carpet-like texture on treads, floor and landing, RMS height
+    texture_seed: int = 0
+    overhang_in: float = 0.0  # nosing projection past the riser face, square edged
+    nosing_radius_in: float = 0.0  # rounding of the nosing's top front corner
+    nosing_thickness_in: float = 1.0  # depth of the nosing's front face (a tread slab's thickness)
+
+    @property
+    def ideal(self) -> bool:
+        return self.texture_rms_in == 0.0 and self.overhang_in == 0.0 and self.nosing_radius_in == 0.0
+
+
+class Texture:
+    """A seeded band-limited height profile h(x), tabulated over one period (inches)."""
+
+    def __init__(self, rms_in: float, seed: int) -> None:
+        rng = np.random.default_rng(seed)
+        lo, hi = _TEXTURE_LAMBDA_IN
+        # Harmonics n of the period with wavelength in [lo, hi], drawn log-uniformly in wavelength.
+        n = np.unique(np.round(_TEXTURE_PERIOD_IN / np.exp(rng.uniform(math.log(lo), math.log(hi), 64))))
+        n = rng.permutation(n)[:_TEXTURE_TERMS]
+        phase = rng.uniform(0.0, 2.0 * math.pi, len(n))
+        self.x = np.arange(0.0, _TEXTURE_PERIOD_IN + _TEXTURE_STEP_IN / 2, _TEXTURE_STEP_IN)
+        z = np.sin(2.0 * math.pi * np.outer(self.x, n) / _TEXTURE_PERIOD_IN + phase).sum(axis=1)
+        z *= rms_in / max(float(np.sqrt(np.mean(z[:-1] ** 2))), 1e-12)
+        self.table = z.tolist()
+
+    def __call__(self, x: float) -> float:
+        u = (x % _TEXTURE_PERIOD_IN) / _TEXTURE_STEP_IN
+        i = int(u)
+        w = u - i
+        t = self.table
+        return t[i] + (t[i + 1] - t[i]) * w if i + 1 < len(t) else t[-1]
+
+
+class StairSurface:
+    """A flight's surface with overhang, rounding and texture; :meth:`raycast` like ``Staircase``'s.
+
+    Riser k stays at ``stair.x0_in + (k-1) run``; the nosing edge of tread k is ``overhang_in`` in
+    front of it (:meth:`nosing`). Each step's surface is a small polyline (riser, underside, nosing
+    face, the arc, tread), the same for every step shifted by (run, rise); the floor and the landing
+    are the half-lines either side. Texture is added to the top surfaces at the hit point.
+    """
+
+    def __init__(self, stair: Staircase, spec: SurfaceSpec | None = None) -> None:
+        self.stair = stair
+        self.spec = spec = spec or SurfaceSpec()
+        self.texture = Texture(spec.texture_rms_in, spec.texture_seed) if spec.texture_rms_in > 0 else None
+        o = max(spec.overhang_in, 0.0)
+        t = min(max(spec.nosing_thickness_in, 0.0), stair.rise_in) if o > 0 else 0.0
+        r = min(max(spec.nosing_radius_in, 0.0), stair.rise_in - t if t else stair.rise_in, stair.run_in / 2)
+        self.overhang = o
+        # One step's segments relative to riser k's foot (x_k, z_{k-1}) as (x1, z1, x2, z2, top):
+        rise, run = stair.rise_in, stair.run_in
+        riser_top = rise - t if o > 0 else rise - r
+        segs: list[tuple[float, float, float, float, bool]] = [(0.0, 0.0, 0.0, riser_top, False)]
+        if o > 0:
+            segs.append((0.0, rise - t, -o, rise - t, False))  # underside of the overhang
+            segs.append((-o, rise - t, -o, rise - r, False))  # front face of the nosing
+        if r > 0:
+            cx, cz = -o + r, rise - r
+            pts = [
+                (cx - r * math.cos(a), cz + r * math.sin(a))
+                for a in np.linspace(0.0, math.pi / 2, _ARC_SEGMENTS + 1)
+            ]
+            segs += [(a[0], a[1], b[0], b[1], False) for a, b in itertools.pairwise(pts)]
+        self._tread_from = -o + r  # the flat top of tread k starts here, to riser k+1
+        self._segs = segs
+
+    @property
+    def ideal(self) -> bool:
+        return self.spec.ideal
+
+    def nosing(self, k: int) -> tuple[float, float]:
+        """The nosing edge of tread k (the square corner, before rounding)."""
+        x, z = self.stair.nosing(k)
+        return x - self.overhang, z
+
+    def body_stairs(self) -> Staircase:
+        """The staircase a chassis rests on: its nosings at the overhanging edges."""
+        s = self.stair
+        return Staircase(s.rise_in, s.run_in, s.steps, s.x0_in - self.overhang)
+
+    def raycast(self, px: float, pz: float, dx: float, dz: float, max_range: float) -> float:
+        """Distance along the unit ray (dx, dz) from (px, pz) to the first surface, or inf."""
+        st = self.stair
+        if self.spec.ideal:
+            return st.raycast(px, pz, dx, dz, max_range)
+        best, top_z = math.inf, None
+        rise, run, x0, n = st.rise_in, st.run_in, st.x0_in, st.steps
+        x_end = px + dx * max_range
+        xa, xb = min(px, x_end), max(px, x_end)
+        # Steps whose polyline can lie under the span (with the overhang reaching back).
+        k_lo = max(1, math.floor((xa - x0) / run) + 1)
+        k_hi = min(n, math.floor((xb + self.overhang - x0) / run) + 1)
+        for k in range(k_lo, k_hi + 1):
+            bx, bz = x0 + (k - 1) * run, (k - 1) * rise
+            for x1, z1, x2, z2, _top in self._segs:
+                s = _ray_segment(px, pz, dx, dz, bx + x1, bz + z1, bx + x2, bz + z2)
+                if s is not None and s < best:
+                    best, top_z = s, None
+            # Tread k's flat top, from behind the rounding to riser k+1 (the landing: to infinity).
+            left = bx + self._tread_from
+            right = math.inf if k == n else bx + run
+            s = _ray_horizontal(px, pz, dx, dz, k * rise, left, right)
+            if s is not None and s < best:
+                best, top_z = s, k * rise
+        # The floor, up to riser 1.
+        s = _ray_horizontal(px, pz, dx, dz, 0.0, -math.inf, x0)
+        if s is not None and s < best:
+            best, top_z = s, 0.0
+        if top_z is not None and self.texture is not None and dz < 0.0:
+            # The textured top: solve pz + dz s = top_z + h(px + dx s) by fixed-point iteration
+            # (converges: the texture's slope x tan(beam tilt) is well below 1).
+            tex = self.texture
+            for _ in range(3):
+                best = (top_z + tex(px + dx * best) - pz) / dz
+        return best if 0.0 <= best <= max_range else math.inf
+
+
+def _ray_segment(
+    px: float, pz: float, dx: float, dz: float, x1: float, z1: float, x2: float, z2: float
+) -> float | None:
+    ex, ez = x2 - x1, z2 - z1
+    den = dx * ez - dz * ex
+    if den == 0.0:
+        return None
+    wx, wz = x1 - px, z1 - pz
+    s = (wx * ez - wz * ex) / den
+    u = (wx * dz - wz * dx) / den
+    return s if s >= 0.0 and 0.0 <= u <= 1.0 else None
+
+
+def _ray_horizontal(
+    px: float, pz: float, dx: float, dz: float, z: float, left: float, right: float
+) -> float | None:
+    if dz == 0.0:
+        return None
+    s = (z - pz) / dz
+    if s < 0.0:
+        return None
+    x = px + dx * s
+    return s if left <= x <= right else None
+
+
+def upper_hull(points: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    hull: list[tuple[float, float]] = []
+    for p in points:
+        while len(hull) >= 2:
+            (x1, z1), (x2, z2) = hull[-2], hull[-1]
+            if (x2 - x1) * (p[1] - z1) - (z2 - z1) * (p[0] - x1) >= 0:  # not a right turn
+                hull.pop()
+            else:
+                break
+        hull.append(p)
+    return hull
+
+
+def support_edge(stairs: Staircase, xc: float, length: float) -> tuple[tuple[float, float], ...]:
+    """The hull edge under ``xc`` (two support points) of a plank spanning ``length`` horizontally."""
+    xl, xr = xc - length / 2, xc + length / 2
+    pts = [(xl, stairs.height(xl))]
+    run, x0 = stairs.run_in, stairs.x0_in
+    k_lo = max(1, math.floor((xl - x0) / run) + 1)
+    k_hi = min(stairs.steps, math.ceil((xr - x0) / run) + 1)
+    for k in range(k_lo, k_hi + 1):
+        x = x0 + (k - 1) * run
+        if xl < x < xr:
+            pts += [(x, (k - 1) * stairs.rise_in), (x, k * stairs.rise_in)]
+    pts.append((xr, stairs.height(xr)))
+    hull = upper_hull(pts)
+    for a, b in itertools.pairwise(hull):
+        if a[0] <= xc <= b[0] and b[0] > a[0]:
+            return a, b
+    return (xl, stairs.height(xc)), (xr, stairs.height(xc))  # pragma: no cover
+
+
+def chassis_line(stairs: Staircase, xc: float, length: float) -> tuple[float, float]:
+    """(z at xc, pitch rad) of a plank of ``length`` centred over ``xc`` resting on the profile."""
+    (x1, z1), (x2, z2) = support_edge(stairs, xc, length)
+    slope = (z2 - z1) / (x2 - x1)
+    return z1 + slope * (xc - x1), math.atan(slope)
+
+
+def beam_ray(
+    xc: float, zc: float, th: float, offset: float, height: float
+) -> tuple[float, float, float, float]:
+    """(px, pz, dx, dz): a sensor ``offset`` along the chassis from its centre (xc, zc) at pitch
+    ``th``, ``height`` above the contact line, its unit beam perpendicular to the chassis, down."""
+    c, s = math.cos(th), math.sin(th)
+    fx, fz = xc + offset * c, zc + offset * s
+    return fx - height * s, fz + height * c, s, -c
