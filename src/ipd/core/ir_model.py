@@ -71,7 +71,7 @@ class GP2D12Model:
                 d_at = self._prev_d + (d - self._prev_d) * min(max(w, 0.0), 1.0)
             else:
                 d_at = d
-            sd = self.noise.sd_counts if self.noise.sd_far_counts is None else self.noise.sd_at(d_at, self.cal)
+            sd = self.noise.sd_at(d_at, self.cal)
             counts = gp2d12_adc(d_at, self.cal) + sd * float(self.rng.standard_normal())
             if self.noise.spike_prob and float(self.rng.random()) < self.noise.spike_prob:
                 counts = float(self.rng.integers(self.cal.adc_min, self.cal.adc_max + 1))

@@ -95,7 +95,7 @@ class StairSurface:
         r = min(max(spec.nosing_radius_in, 0.0), stair.rise_in - t if t else stair.rise_in, stair.run_in / 2)
         self.overhang = o
         # One step's segments relative to riser k's foot (x_k, z_{k-1}) as (x1, z1, x2, z2, top):
-        rise, run = stair.rise_in, stair.run_in
+        rise = stair.rise_in
         riser_top = rise - t if o > 0 else rise - r
         segs: list[tuple[float, float, float, float, bool]] = [(0.0, 0.0, 0.0, riser_top, False)]
         if o > 0:
