@@ -80,6 +80,42 @@ class StairCounterTuning:
 
 
 @dataclass(frozen=True, slots=True)
+class StairEstimatorTuning:
+    """The stair-position estimator's physical quantities (``ipd.core.stair_estimator``, issue 12).
+
+    Each number is a property of the sensor, the robot or the building, in its own units; see
+    docs/stair_counter.md, "The stair-position estimator", for the reason of each.
+    """
+
+    cell_in: float = 0.25  # grid spacing of the chassis position (a quarter of the 1-in sensor spacing)
+    speed_bin_in_s: float = 1.0  # spacing of the speed hypotheses
+    # The GP2D12 through the TLC545 (thesis 2.3.1, fig. 4-1).
+    ir_noise_counts: float = 1.0  # output noise sd (issue 12: 0.5-2 counts), plus 1/sqrt(12) quantisation
+    spike_prob: float = 0.01  # a reading not of the surface (a spike, multipath): uniform over the range
+    sample_age_s: float = 0.032  # a 31.25 Hz value is 0-32 ms old when polled at 20 Hz
+    # The building: what the Set Behavior numbers do not say.
+    texture_rms_in: float = 0.05  # carpet on treads and floors (issue 12's envelope)
+    dimension_tol_in: float = 0.5  # rise and run come in whole inches: +-0.5 in
+    overhang_tol_in: float = 1.25  # a square nosing projects up to 1.25 in past the riser (building codes)
+    # The robot: where it rides and how it moves.
+    height_sd_in: float = 2.5  # sensor height above the stair line: profile ir_height_in +- this (3-8 in)
+    height_rate_in_s: float = 0.5  # the riding height drifts this fast (flippers, track sag)
+    approach_in: float = 48.0  # the flight starts within this of the front axle (ahead, or under it)
+    beyond_in: float = 80.0  # the grid runs this far past the flight's end (two chassis lengths)
+    slip_frac: float = 0.15  # track odometry error: slip on nosings, plus the run rounded to an inch (5 %)
+    command_tau_s: float = 0.1  # the tracks follow an effective command within this (kinematic link)
+    free_tau_s: float = 0.5  # without a drive hint, the speed changes on this time scale
+    slide_speed_in_s: float = 6.0  # a slide down the flight (traction lost) runs about this fast
+    slide_rate_per_s: float = 0.05  # slides start this often while climbing (one per 20 s)
+    slide_tau_s: float = 1.0  # ... and last about this long (a step or two at 6 in/s)
+    # The TCM2 pitch (thesis 2.3.3) against the plank-on-nosings pose.
+    pitch_sd_deg: float = 1.0  # TCM2-20 accuracy on an incline
+    pitch_model_sd_deg: float = 8.0  # flippers hold the body off the plank pose in the transitions
+    inclinometer_limit_deg: float = 20.0  # TCM2-20 tilt range: a reading saturates here
+    switch_prob: float = 0.6  # the reported count changes when another count is this likely
+
+
+@dataclass(frozen=True, slots=True)
 class FlipperPoses:
     """Named flipper angles the stair protocols ask for (thesis 3.2.4-3.2.7), in the flipper
     convention above (degrees relative to the chassis deck line, + = tip raised), derived from the
@@ -140,6 +176,9 @@ class PlatformProfile:
     dwt_front: DWTCalibration = field(default_factory=DWTCalibration)
     dwt_rear: DWTCalibration = field(default_factory=DWTCalibration)
     stair_counter: StairCounterTuning = field(default_factory=StairCounterTuning)
+    stair_estimator: StairEstimatorTuning = field(default_factory=StairEstimatorTuning)
+    # Which stair counter Perception runs: "estimator" (issue 12) or "rules" (issue 3's rule pile).
+    counter: str = "rules"
     flipper_poses: FlipperPoses = field(default_factory=FlipperPoses)  # thesis 3.2.4-3.2.7
     heading_median_window: int = 3  # thesis 2.3.3: 3 cycles, 0.15 s
     # Tolerances (thesis 3.2.4, 3.2.5, 4.2, 4.3).
