@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import lru_cache
 from typing import Literal
 
@@ -46,7 +46,7 @@ import numpy as np
 from ipd.core.calibration import gp2d12_distance_in
 from ipd.core.profile import ANDROS, PlatformProfile
 from ipd.core.stair_geometry import Staircase, StairParams
-from ipd.core.stair_surface import beam_ray, chassis_line
+from ipd.core.stair_surface import ChassisPose, beam_ray, plank_at_pitch
 
 Direction = Literal["ascend", "descend"]
 Start = Literal["approach", "on_flight"]
@@ -54,6 +54,7 @@ PHASES = ("before", "on_flight", "after")
 _RAY_FROM_IN = 4.0  # rays are cast from this far above the contact line (inside the chassis), then
 # shortened by it: the contact line touches the nosings, so a ray from it could start on a surface
 _MAX_RANGE_IN = 60.0
+_PITCH_ALTERNATIVES = 5  # pitches tried across a transition's range (a fifth of beta apart at most)
 _TINY = 1e-9  # belief below this share of the peak is dropped from the support
 
 
@@ -71,6 +72,9 @@ class FlightModel:
     phase: np.ndarray  # 0 before the flight, 1 on it, 2 after (the whole main track off it)
     axle_in: np.ndarray  # front axle past the flight's first nosing, horizontal, in
     steps: int
+    alt_d0: np.ndarray  # (1 + A, 2, n): d0 at the plank's pitch, then at each pitch the flippers
+    alt_pitch: np.ndarray  # can hold the body at; (1 + A, n) those pitches, deg (all alike away
+    # from the transitions)
 
 
 @dataclass(frozen=True, slots=True)
@@ -85,21 +89,25 @@ class StairEstimate:
     height_in: float  # estimated sensor height above the contact line
 
 
-def _cell_row(st: Staircase, xc: float, f: int, length: float, offsets: tuple[float, float]):
-    th = 0.0
-    for _ in range(2):  # the plank's horizontal span depends on its pitch: a short fixed point
-        zc, th = chassis_line(st, xc, length * math.cos(th))
+def _beams(st: Staircase, xc: float, zc: float, th: float, f: int, offsets: tuple[float, float]):
+    """Each beam's range from the contact line to the stair (in) and whether it meets a riser."""
     d0, riser = [], []
     for off in offsets:
         px, pz, dx, dz = beam_ray(xc, zc, th, f * off, _RAY_FROM_IN)
         r = st.raycast(px, pz, dx, dz, _MAX_RANGE_IN)
         if not math.isfinite(r):
             r = _MAX_RANGE_IN
-        hx = px + dx * r
-        u = (hx - st.x0_in) / st.run_in
+        u = (px + dx * r - st.x0_in) / st.run_in
         on_riser = abs(u - round(u)) * st.run_in < 1e-6 and 0 <= round(u) < st.steps
         d0.append(max(r - _RAY_FROM_IN, 0.0))
         riser.append(1.0 if on_riser else 0.0)
+    return d0, riser
+
+
+def _cell_row(
+    st: Staircase, xc: float, zc: float, th: float, f: int, length: float, offsets: tuple[float, float]
+):
+    d0, riser = _beams(st, xc, zc, th, f, offsets)
     px, pz, dx, dz = beam_ray(xc, zc, th, f * offsets[0], _RAY_FROM_IN)
     count = 0
     for k in range(1, st.steps + 1):
@@ -115,7 +123,7 @@ def _cell_row(st: Staircase, xc: float, f: int, length: float, offsets: tuple[fl
         after = rear_axle < st.x0_in
         axle = st.landing_x_in - front_axle
     phase = 0 if count == 0 else (2 if after and count == st.steps else 1)
-    return d0, riser, f * math.degrees(th), count, phase, axle
+    return d0, riser, th, count, phase, axle
 
 
 @lru_cache(maxsize=32)
@@ -130,6 +138,7 @@ def flight_model(
     approach_in: float,
     beyond_in: float,
     cell_in: float,
+    flipper_length_in: float,
 ) -> FlightModel:
     """The predictions for one flight (cached: a Set Behavior builds it once)."""
     n_per = max(1, round(run_in / cell_in))
@@ -147,31 +156,74 @@ def flight_model(
         x_lo, x_hi = -(half + beyond_in), st.landing_x_in + approach_in + margin
     i_lo, i_hi = math.floor(x_lo / cell), math.ceil(x_hi / cell)
     xs = np.arange(i_lo, i_hi + 1) * cell
-    rows = [_cell_row(st, float(x), f, chassis_length_in, (ir_front_x_in, ir_rear_x_in)) for x in xs]
-    if f == -1:
-        rows.reverse()
-        xs = -xs[::-1]
+    offsets = (ir_front_x_in, ir_rear_x_in)
+    # The chassis pose the protocols give, cell by cell in the order the robot passes them (the
+    # apex's let-down depends on the pose before): the plank on the nosings, the raised front
+    # flippers meeting nosing 1 early on an ascent, the nose let down over the apex, the tip over
+    # the landing edge on a descent (thesis 3.2.4-3.2.7; ``ChassisPose``).
+    profile = replace(
+        ANDROS,
+        chassis_length_in=chassis_length_in,
+        ir_front_x_in=ir_front_x_in,
+        ir_sensor_offset_in=ir_front_x_in - ir_rear_x_in,
+        flipper_length_in=flipper_length_in,
+    )
+    pose = ChassisPose(st, direction, profile)
+    order = range(len(xs)) if f == 1 else range(len(xs) - 1, -1, -1)
+    poses: list[tuple[float, float]] = [(0.0, 0.0)] * len(xs)
+    th_prev = None
+    for i in order:
+        poses[i] = pose.at(float(xs[i]), th_prev)
+        th_prev = poses[i][1]
+    rows = [
+        _cell_row(st, float(x), zc, th, f, chassis_length_in, offsets)
+        for x, (zc, th) in zip(xs, poses, strict=True)
+    ]
     d0 = np.array([r[0] for r in rows]).T
     riser = np.array([r[1] for r in rows]).T
-    pitch = np.array([r[2] for r in rows])
+    th = np.array([r[2] for r in rows])
+    # Where the flippers can hold the body off the plank's pitch: within a flipper's length of
+    # travel of a change of that pitch (raised flippers meet nosing 1 early, lowered ones let the
+    # nose down over the apex or the landing edge slowly; thesis 3.2.4-3.2.7). There any pitch
+    # between the neighbourhood's extremes is possible; the beams' model error is what it changes.
+    reach = max(1, round(flipper_length_in / cell))
+    pad = np.pad(th, reach, mode="edge")
+    win = np.lib.stride_tricks.sliding_window_view(pad, 2 * reach + 1)
+    th_lo, th_hi = win.min(axis=1), win.max(axis=1)
+    n_alt = _PITCH_ALTERNATIVES
+    alt_th = th_lo[None, :] + (th_hi - th_lo)[None, :] * np.linspace(0.0, 1.0, n_alt)[:, None]
+    alt_th = np.concatenate([th[None, :], alt_th])  # the plank's own pose first
+    alt_d0 = np.repeat(d0[None], n_alt + 1, axis=0)
+    for i in np.flatnonzero(th_hi - th_lo > math.radians(0.5)):
+        for j in range(1, n_alt + 1):
+            zc = plank_at_pitch(st, float(xs[i]), float(alt_th[j, i]), chassis_length_in)
+            alt_d0[j, :, i] = _beams(st, float(xs[i]), zc, float(alt_th[j, i]), f, offsets)[0]
+    pitch = np.degrees(f * th)
+    alt_pitch = np.degrees(f * alt_th)
     count = np.array([r[3] for r in rows], dtype=np.int64)
     phase = np.array([r[4] for r in rows], dtype=np.int64)
     axle = np.array([r[5] for r in rows])
+    if f == -1:
+        xs = -xs[::-1]
+        d0, riser, alt_d0 = d0[..., ::-1], riser[..., ::-1], alt_d0[..., ::-1]
+        pitch, alt_pitch = pitch[::-1], alt_pitch[..., ::-1]
+        count, phase, axle = count[::-1], phase[::-1], axle[::-1]
     extra = steps - k_build
     if extra > 0:
         i_a = int(np.argmax(count == k_build // 2))
         i_b = i_a + n_per
         reps = np.arange(1, extra + 1)
 
-        def tile(a: np.ndarray, step: float = 0.0) -> np.ndarray:
+        def tile(a: np.ndarray, step: float = 0) -> np.ndarray:
             mid = np.concatenate([a[..., i_a:i_b] + step * r for r in reps], axis=-1)
             return np.concatenate([a[..., :i_b], mid, a[..., i_b:] + step * extra], axis=-1)
 
         d0, riser, pitch, phase = tile(d0), tile(riser), tile(pitch), tile(phase)
+        alt_d0, alt_pitch = tile(alt_d0), tile(alt_pitch)
         count, axle = tile(count, 1), tile(axle, run_in)
         xs = xs[0] + np.arange(len(count)) * cell
     slope = np.gradient(d0, cell, axis=1)
-    return FlightModel(xs, cell, d0, riser, slope, pitch, count, phase, axle, steps)
+    return FlightModel(xs, cell, d0, riser, slope, pitch, count, phase, axle, steps, alt_d0, alt_pitch)
 
 
 class StairEstimator:
@@ -210,6 +262,7 @@ class StairEstimator:
             tu.approach_in,
             tu.beyond_in,
             tu.cell_in,
+            p.flipper_length_in,
         )
         self.model, self.direction = m, direction
         n, nm = len(m.s), len(self.speeds)
@@ -334,11 +387,21 @@ class StairEstimator:
         self.lo, self.hi = nlo, nhi
 
     def _measure(self, front_adc: int | None, rear_adc: int | None, pitch_deg: float | None) -> None:
+        """Weight each cell by how well it predicts the readings; update its riding height.
+
+        Away from the transitions the plank's pose is the only one; across a transition each of
+        the flippers' pitches is a hypothesis of its own (its own beams, its own height update),
+        weighted by how well it explains the beams and the compass, and merged by moments.
+        """
         m, tu = self.model, self.tuning
         assert m is not None
         lo, hi = self.lo, self.hi
-        like = np.ones(hi - lo)
-        hm, hv = self.hm[lo:hi].copy(), self.hv[lo:hi].copy()
+        # Without the compass the flippers' pose cannot be told from motion (a beam's reading rises
+        # as the nose lifts or as the robot moves on): the plank's pose is taken.
+        n_alt = m.alt_d0.shape[0] if pitch_deg is not None else 1
+        hm = np.repeat(self.hm[None, lo:hi], n_alt, axis=0)
+        hv = np.repeat(self.hv[None, lo:hi], n_alt, axis=0)
+        like = np.ones((n_alt, hi - lo))
         eps = tu.spike_prob
         for i, adc in enumerate((front_adc, rear_adc)):
             if adc is None or not self._adc_ok[0] <= adc <= self._adc_ok[1]:
@@ -346,32 +409,34 @@ class StairEstimator:
             z = gp2d12_distance_in(adc, self._cal)
             if z > self._far_in:
                 continue
-            pred = m.d0[i, lo:hi] + hm
+            pred = m.alt_d0[:n_alt, i, lo:hi] + hm
             d = np.maximum(pred, 1.0)
             dd_dc = 0.9 * d * (d / self._cal.scale) ** (1.0 / 0.9)  # |d distance / d count|
             var = hv + self._noise_c2 * dd_dc**2 + self._r_static[i, lo:hi]
             innov = z - pred
             g = (1.0 - eps) * np.exp(-0.5 * innov * innov / var) / np.sqrt(2.0 * math.pi * var)
             lik = g + eps / self._span_in
-            r = g / lik
-            gain = r * hv / var
+            gain = (g / lik) * hv / var
             hm = hm + gain * innov
             hv = hv * (1.0 - gain)
             like *= lik
         if pitch_deg is not None:
-            lim = tu.inclinometer_limit_deg
-            pred = np.clip(m.pitch_deg[lo:hi], -lim, lim)
+            lim = tu.inclinometer_limit_deg  # both sides saturate at the inclinometer's range
             z = min(max(pitch_deg, -lim), lim)
+            off = np.clip(m.alt_pitch[:n_alt, lo:hi], -lim, lim) - z
             var = tu.pitch_sd_deg**2 + tu.pitch_model_sd_deg**2
-            like *= (1.0 - eps) * np.exp(-0.5 * (z - pred) ** 2 / var) / math.sqrt(2 * math.pi * var)
-            like += eps / (2.0 * lim)
-        w = self.W[:, lo:hi] * like[None, :]
+            like *= (1.0 - eps) * np.exp(-0.5 * off * off / var) + eps
+        lc = like.mean(axis=0)
+        w = self.W[:, lo:hi] * lc[None, :]
         total = float(w.sum())
         if not total > 0.0 or not math.isfinite(total):
             return  # nothing explains the readings: keep the prediction (never crash)
         w /= total
+        rho = like / np.where(lc > 0.0, lc * n_alt, 1.0)[None, :]
+        mean = (rho * hm).sum(axis=0)
+        self.hm[lo:hi] = mean
+        self.hv[lo:hi] = (rho * (hv + (hm - mean[None, :]) ** 2)).sum(axis=0)
         self.W[:, lo:hi] = w
-        self.hm[lo:hi], self.hv[lo:hi] = hm, hv
         wc = w.sum(axis=0)
         keep = np.flatnonzero(wc > _TINY * wc.max())
         nlo, nhi = lo + int(keep[0]), lo + int(keep[-1]) + 1
@@ -387,7 +452,7 @@ class StairEstimator:
         wc = w.sum(axis=0)
         wc = wc / wc.sum()
         counts = m.count[lo:hi]
-        c0 = int(counts[0])
+        c0 = int(counts.min())
         pk = np.bincount(counts - c0, weights=wc)
         best = int(np.argmax(pk))
         cur = self._count + self.base - c0

@@ -24,9 +24,11 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 
+from ipd.core.profile import PlatformProfile
 from ipd.core.stair_geometry import Staircase
 
 # The texture is a sum of sinusoids whose wavelengths divide this length, so it is periodic with it
@@ -37,6 +39,10 @@ _TEXTURE_STEP_IN = 0.02  # table spacing: 1/12 of the shortest wavelength below
 _TEXTURE_LAMBDA_IN = (0.25, 4.0)
 _TEXTURE_TERMS = 24
 _ARC_SEGMENTS = 6  # a rounded nosing as 6 chords: < 2 % of the radius off the arc
+# Lowered front flippers let the nose down over the apex, pivoting on the edge, this fast (per inch
+# of travel): an engineering estimate of the protocols' "down to catch" (thesis 3.2.5).
+PITCH_RATE_DEG_PER_IN = 2.0
+Mode = Literal["flight", "ascend", "descend"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -226,6 +232,21 @@ def chassis_line(stairs: Staircase, xc: float, length: float) -> tuple[float, fl
     return z1 + slope * (xc - x1), math.atan(slope)
 
 
+def plank_at_pitch(stairs: Staircase, xc: float, th: float, length: float) -> float:
+    """z at ``xc`` of a plank of ``length`` (along itself) held at pitch ``th`` and lowered onto the
+    profile: it rests on the highest of the nosings under it and the surface under its two ends.
+    (The flippers can hold the body at other pitches than the hull's, thesis 3.2.4-3.2.7.)"""
+    c, t = math.cos(th), math.tan(th)
+    xl, xr = xc - length / 2 * c, xc + length / 2 * c
+    z = max(stairs.height(xl) - t * (xl - xc), stairs.height(xr) - t * (xr - xc))
+    run, x0 = stairs.run_in, stairs.x0_in
+    for k in range(max(1, math.floor((xl - x0) / run) + 1), min(stairs.steps, math.ceil((xr - x0) / run) + 1) + 1):
+        x = x0 + (k - 1) * run
+        if xl < x < xr:
+            z = max(z, k * stairs.rise_in - t * (x - xc))
+    return z
+
+
 def beam_ray(
     xc: float, zc: float, th: float, offset: float, height: float
 ) -> tuple[float, float, float, float]:
@@ -234,3 +255,83 @@ def beam_ray(
     c, s = math.cos(th), math.sin(th)
     fx, fz = xc + offset * c, zc + offset * s
     return fx - height * s, fz + height * c, s, -c
+
+
+class ChassisPose:
+    """Where the chassis rests for a centre position ``xc``: (z of the contact line under the centre,
+    pitch in the stair frame), with the flippers doing what the protocols make them do.
+
+    On the flight and on the level the chassis is a plank on the upper convex hull of the profile
+    (:func:`chassis_line`: on the nosings, appendix B's frame). The transitions:
+
+    * ascent, foot: the front flippers are raised to beta (thesis 3.2.4, "aligned with beta"), so
+      their underside meets nosing 1 a run before the front axle does and lifts the nose; the pitch
+      is the higher of that contact's and the hull's, pivoting on the rear on the floor, up to beta
+      as the tracks come to rest on the nosings;
+    * ascent, apex: the centre passing the landing edge would drop the nose at once; the lowered
+      front flippers let it down onto the landing at ``PITCH_RATE_DEG_PER_IN``, pivoting on the edge;
+    * descent, edge: level on the landing until both beams have passed the landing edge (the jump end
+      of world sees), then the lowered front flippers carry the nose down, pivoting on the edge, to
+      beta over ``0.4 run`` of travel, before the front beam reaches the next nosing: the sensors
+      never pass a nosing while level (thesis 3.2.7);
+    * descent, foot: the nose meets the floor and the chassis levels out at most
+      ``PITCH_RATE_DEG_PER_IN`` (the rear flippers ease the rear off nosing 1).
+    """
+
+    def __init__(self, stairs: Staircase, mode: Mode, profile: PlatformProfile) -> None:
+        self.stairs, self.mode = stairs, mode
+        self.length = profile.chassis_length_in
+        self.half = self.length / 2
+        self.flipper = profile.flipper_length_in
+        self.beta = math.atan2(stairs.rise_in, stairs.run_in)
+        self.edge = stairs.nosing(stairs.steps)
+        self.tip_from = self.half - profile.ir_rear_x_in + 1.0  # front axle overhang: both beams past
+        self.tip_to = self.tip_from + 0.4 * stairs.run_in
+        self._x_prev: float | None = None
+
+    def at(self, xc: float, th_prev: float | None) -> tuple[float, float]:
+        x_prev, self._x_prev = self._x_prev, xc
+        ex, ez = self.edge
+        if self.mode == "descend" and xc > ex:
+            overhang = ex - (xc - self.half)
+            if overhang >= self.tip_from:
+                w = min(1.0, (overhang - self.tip_from) / (self.tip_to - self.tip_from))
+                th = self.beta * w * w * (3.0 - 2.0 * w)  # smoothstep: no jerk at either end
+                return ez + math.tan(th) * (xc - ex), th
+        # The plank's horizontal span at the last pitch (a fixed point: the pitch changes slowly).
+        span = self.length * math.cos(th_prev or 0.0)
+        a, b = support_edge(self.stairs, xc, span)
+        target = math.atan((b[1] - a[1]) / (b[0] - a[0]))
+        if self.mode == "ascend" and target < self.beta - 1e-9:
+            target = max(target, self._flipper_contact(xc, a))
+        th = target
+        if th_prev is not None and x_prev is not None and abs(target) < abs(th_prev):
+            lim = math.radians(PITCH_RATE_DEG_PER_IN) * abs(xc - x_prev)
+            th = th_prev + max(-lim, min(lim, target - th_prev))
+        return a[1] + math.tan(th) * (xc - a[0]), th
+
+    def _flipper_contact(self, xc: float, pivot: tuple[float, float]) -> float:
+        """Highest pitch at which the raised front flipper's underside rests on a nosing ahead of the
+        front axle (0 if none is in reach), the chassis pivoting on its rear support ``pivot``."""
+        ax, az = pivot
+        phi = self.beta  # flipper raised by beta relative to the chassis (thesis 3.2.4)
+        best = 0.0
+        for k in range(1, self.stairs.steps + 1):
+            nx, nz = self.stairs.nosing(k)
+
+            def g(th: float, nx: float = nx, nz: float = nz) -> float:
+                fx = xc + self.half * math.cos(th)
+                fz = az + math.tan(th) * (xc - ax) + self.half * math.sin(th)
+                return (nx - fx) * math.sin(th + phi) - (nz - fz) * math.cos(th + phi)
+
+            fx0 = xc + self.half * math.cos(best)
+            if nx <= fx0 or nx - fx0 > self.flipper:
+                continue
+            if g(best) >= 0.0:  # already clear of this nosing at the best pitch so far
+                continue
+            lo, hi = best, self.beta
+            for _ in range(30):
+                mid = 0.5 * (lo + hi)
+                lo, hi = (mid, hi) if g(mid) < 0.0 else (lo, mid)
+            best = hi
+        return best
