@@ -30,7 +30,6 @@ from ipd.core.ir_model import GP2D12Model, IRNoise
 from ipd.core.profile import ANDROS, PlatformProfile
 from ipd.core.stair_geometry import Staircase
 from ipd.core.stair_surface import (
-    PITCH_RATE_DEG_PER_IN,
     ChassisPose,
     Mode,
     StairSurface,

@@ -27,6 +27,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="yaw:STEP:DEG, yaw@T:DEG, back:STEP:STEPS or back@T:STEPS (repeatable)",
     )  # fmt: skip
     parser.add_argument("--controller", choices=("thesis", "predictive"), default="predictive")
+    parser.add_argument(
+        "--counter", choices=("estimator", "rules"), default=None,
+        help="stair counter: the position estimator or issue 3's rules (default: the profile's)",
+    )  # fmt: skip
     parser.add_argument("--start-heading", type=float, default=None, help="robot heading at start, deg")
     parser.add_argument("--start-offset", type=float, default=None, help="front axle to riser 1 / edge, in")
     parser.add_argument("--max-time", type=float, default=None, help="give up after this many sim seconds")
@@ -68,9 +72,15 @@ def run(args: argparse.Namespace) -> int:
         from ipd.cli.export import foxglove_simulator
 
         simulate = foxglove_simulator(args.foxglove, args.record)
+    from dataclasses import replace
+
+    from ipd.core.profile import ANDROS
+
+    profile = ANDROS if args.counter is None else replace(ANDROS, counter=args.counter)
     summary = simulate(
         args.direction,
         params,
+        profile=profile,
         seed=args.seed,
         controller=args.controller,
         disturbances=disturbances,

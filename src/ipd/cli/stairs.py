@@ -1,8 +1,13 @@
-"""``ipd stairs TRACE [--json]``: run the stair counter over a logged IR trace (issue 3).
+"""``ipd stairs TRACE [--json] [--counter estimator|rules] [--stairs RISE,RUN,STEPS]``: run the stair
+counter over a logged IR trace (issue 3, issue 12).
 
 TRACE is a CSV with a header holding at least ``t`` (s), ``front_adc``, ``rear_adc`` (raw counts),
-one row per 20 Hz sample; other columns are ignored. ``--descend`` arms end of world (the landing
-edge counts as step 1). A bad file: one line naming the row and the problem, exit 2.
+one row per 20 Hz sample; other columns are ignored (a trace has no drive hint and no pitch).
+``--descend`` arms end of world (the landing edge counts as step 1). ``--counter estimator`` runs
+the stair-position estimator, which needs the flight: ``--stairs RISE,RUN,STEPS`` (inches, as Set
+Behavior gives them); without it the rules count and a one-line note on stderr says so.
+``--on-flight``: the trace starts on the flight, its place within a step unknown (the count is
+then relative to the start). A bad file or argument: one line naming the problem, exit 2.
 """
 
 from __future__ import annotations
@@ -11,11 +16,13 @@ import argparse
 import csv
 import json
 import math
+import sys
 
 from ipd.cli import UsageError
 from ipd.core.frames import SensorFrame
 from ipd.core.perception import Perception
 from ipd.core.profile import PROFILES
+from ipd.core.stair_geometry import StairParams
 
 REQUIRED = ("t", "front_adc", "rear_adc")
 
@@ -25,6 +32,28 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print one JSON summary as the last line")
     parser.add_argument("--descend", action="store_true", help="descent: arm end of world")
     parser.add_argument("--profile", default="andros", choices=sorted(PROFILES))
+    parser.add_argument(
+        "--counter", choices=("estimator", "rules"), default=None,
+        help="the stair-position estimator (needs --stairs) or issue 3's rules (default: the profile's)",
+    )  # fmt: skip
+    parser.add_argument("--stairs", metavar="RISE,RUN,STEPS", default=None, help="the flight, inches")
+    parser.add_argument("--on-flight", action="store_true", help="the trace starts on the flight")
+
+
+def parse_stairs(text: str) -> StairParams:
+    """``RISE,RUN,STEPS`` -> StairParams; anything else is a usage error."""
+    parts = text.split(",")
+    try:
+        if len(parts) != 3:
+            raise ValueError
+        rise, run, steps = float(parts[0]), float(parts[1]), int(parts[2])
+    except ValueError:
+        raise UsageError(
+            f"--stairs {text!r}: expected RISE,RUN,STEPS (inches, inches, a whole number)"
+        ) from None
+    if not (math.isfinite(rise) and math.isfinite(run) and rise > 0 and run > 0 and 1 <= steps <= 200):
+        raise UsageError(f"--stairs {text!r}: rise and run must be positive, steps 1..200")
+    return StairParams(rise, run, steps)
 
 
 def read_trace(path: str) -> list[tuple[float, int, int]]:
@@ -74,9 +103,14 @@ def read_trace(path: str) -> list[tuple[float, int, int]]:
 
 
 def run(args: argparse.Namespace) -> int:
+    stairs = parse_stairs(args.stairs) if args.stairs is not None else None
     rows = read_trace(args.trace)
-    perception = Perception(PROFILES[args.profile])
-    perception.reset("descend" if args.descend else "ascend")
+    perception = Perception(PROFILES[args.profile], args.counter)
+    perception.reset(
+        "descend" if args.descend else "ascend", stairs, "on_flight" if args.on_flight else "approach"
+    )
+    if perception.fallback:
+        print(f"ipd stairs: counting by the rules: {perception.fallback} (give --stairs)", file=sys.stderr)
     events = []
     eow_t = None
     for t, f, r in rows:
@@ -89,7 +123,9 @@ def run(args: argparse.Namespace) -> int:
                 print(f"t={t:.3f}s  {p.step_event:+d}  count={p.step_count}")
     count = events[-1]["count"] if events else 0
     if args.json:
-        print(json.dumps({"count": count, "events": events, "end_of_world": eow_t, "samples": len(rows)}))
+        summary = {"count": count, "events": events, "end_of_world": eow_t, "samples": len(rows)}
+        summary["counter"] = perception.counter_used
+        print(json.dumps(summary))
     else:
         print(f"count={count} samples={len(rows)} end_of_world={eow_t}")
     return 0

@@ -16,6 +16,10 @@ from ipd.core.filters import HeadingMedian
 from ipd.core.frames import ActuatorCommand, SensorFrame
 from ipd.core.profile import ANDROS, PlatformProfile
 from ipd.core.stair_counter import StairCounter
+from ipd.core.stair_estimator import StairEstimator
+from ipd.core.stair_geometry import StairParams
+
+COUNTERS = ("estimator", "rules")  # docs/stair_counter.md: the estimator (issue 12), the rules (issue 3)
 
 # Frame faults that name one bad sentence or frame, already counted and dropped by the driver
 # ("compass:checksum", "sensor_board:lost", ...): a sample is lost, not the device. They stay in the
@@ -42,13 +46,32 @@ class Percepts:
     step_event: int  # +1 / -1 / 0 counted on this tick
     end_of_world: bool  # True from the tick the landing edge was detected (descent mode) onwards
     stale: tuple[str, ...]  # devices ("ir", "dwt", "compass") older than their timeout, plus frame faults
+    # Which counter made ``step_count`` ("estimator" or "rules"), and what the estimator adds
+    # (docs/stair_counter.md, "Percepts for the trees"); ``None`` under the rules.
+    counter: str = "rules"
+    step_confidence: float | None = None  # probability that step_count is the true count
+    flight_phase: str | None = None  # "before", "on_flight", "after" (the whole main track off it)
+    flight_distance_in: float | None = None  # front axle past the flight's first nosing, horizontal
+    flight_distance_sd_in: float | None = None
 
 
 class Perception:
-    """The counter, end of world and heading median, fed once a 20 Hz tick."""
+    """The counter, end of world and heading median, fed once a 20 Hz tick.
 
-    def __init__(self, profile: PlatformProfile = ANDROS) -> None:
+    ``counter``: "estimator" (the stair-position estimator, issue 12; it needs the flight, given to
+    :meth:`reset`) or "rules" (issue 3's counter); ``None`` takes the profile's ``counter``. The rules
+    always run (their ``d2`` is published, and they are the fallback when no flight is known).
+    """
+
+    def __init__(self, profile: PlatformProfile = ANDROS, counter: str | None = None) -> None:
         self.profile = profile
+        self.counter_wanted = counter or profile.counter
+        if self.counter_wanted not in COUNTERS:
+            raise ValueError(f"counter must be one of {', '.join(COUNTERS)}, not {self.counter_wanted!r}")
+        self.counter_used = "rules"
+        self.fallback: str | None = None  # why the estimator was wanted but not used
+        self.estimator = StairEstimator(profile) if self.counter_wanted == "estimator" else None
+        self._est_count = 0
         tuning = profile.stair_counter
         self.counter = StairCounter(tuning, profile.gp2d12)
         self.eow = EndOfWorld(tuning.eow_jump_in, tuning.median_window)
@@ -59,9 +82,27 @@ class Perception:
         self._base = 0
         self._rear_edge_due = False
 
-    def reset(self, mode: Literal["ascend", "descend"] | None = None) -> None:
-        """Zero the count; "descend" arms end of world so the landing edge counts as step 1."""
+    def reset(
+        self,
+        mode: Literal["ascend", "descend"] | None = None,
+        stairs: StairParams | None = None,
+        start: Literal["approach", "on_flight"] = "approach",
+    ) -> None:
+        """Zero the count; "descend" arms end of world so the landing edge counts as step 1.
+
+        ``stairs``: the flight (Set Behavior's rise, run, steps), which the estimator needs; without
+        it (or without a mode) the rules count and ``fallback`` says why.
+        """
         self.mode = mode
+        self.counter_used, self.fallback, self._est_count = "rules", None, 0
+        if self.estimator is not None:
+            if mode is None or stairs is None:
+                self.fallback = "the estimator needs the flight (rise, run, steps) and a direction"
+            elif stairs.steps < 1 or not stairs.rise_in > 0 or not stairs.run_in > 0:
+                self.fallback = f"the estimator needs a flight of >= 1 step with rise, run > 0, not {stairs}"
+            else:
+                self.estimator.reset(stairs, mode, start)
+                self.counter_used = "estimator"
         self._base = self.counter.count
         self._rear_edge_due = False
         self.counter.downhill = {"descend": 1, "ascend": -1}.get(mode or "")  # rule 8
@@ -72,10 +113,14 @@ class Perception:
                 eow.disarm()
                 eow.detected = False
 
-    def update(self, frame: SensorFrame, drive_sign: int | None = None) -> Percepts:
+    def update(
+        self, frame: SensorFrame, drive_sign: int | None = None, drive_pct: float | None = None
+    ) -> Percepts:
         """One tick. ``drive_sign``: the sign of the drive last commanded (+1 forward, -1 back, 0
         stopped), a hint the stair counter uses to tell a tread seen by a level beam from a stop
-        (docs/stair_counter.md, rule 5); ``None`` counts from the signal alone."""
+        (docs/stair_counter.md, rule 5); ``None`` counts from the signal alone. ``drive_pct``: that
+        command's propulsive linear X in percent, the estimator's odometry (``None``: the estimator
+        takes the speed as unknown)."""
         p = self.profile
         faults = [f for f in frame.faults if f.rpartition(":")[2] not in TRANSIENT_FAULTS]
         faults += _dwt_rails(frame, p)
@@ -101,6 +146,17 @@ class Perception:
             event = self._descent(event, edge, edge_rear)
         else:
             event = 0
+        est = None
+        if self.counter_used == "estimator" and self.estimator is not None:
+            fresh = frame.ir_fresh
+            est = self.estimator.update(
+                frame.t,
+                frame.ir_front_adc if fresh else None,
+                frame.ir_rear_adc if fresh else None,
+                drive_pct,
+                frame.pitch_deg if frame.compass_fresh else None,
+            )
+            event, self._est_count = est.count - self._est_count, est.count
         if frame.compass_fresh and frame.heading_deg is not None:
             h = self.heading.update(frame.heading_deg)
             if h is not None:
@@ -115,10 +171,16 @@ class Perception:
             ir_rear_in=ir_r,
             d2_front=self.counter.d2_front.value,
             d2_rear=self.counter.d2_rear.value,
-            step_count=self.counter.count - self._base,
+            step_count=self.counter.count - self._base if est is None else est.count,
             step_event=event,
-            end_of_world=self.eow.detected,
+            # Descending, the landing edge is nosing 1: the estimator has passed it once it counts 1.
+            end_of_world=self.eow.detected if est is None else (self.mode == "descend" and est.count >= 1),
             stale=tuple(stale + faults),
+            counter=self.counter_used,
+            step_confidence=None if est is None else est.confidence,
+            flight_phase=None if est is None else est.phase,
+            flight_distance_in=None if est is None else est.flight_distance_in,
+            flight_distance_sd_in=None if est is None else est.flight_distance_sd_in,
         )
 
     def _descent(self, event: int, edge: bool, edge_rear: bool) -> int:

@@ -371,10 +371,19 @@ class StairEstimator:
         x[0, :, pad:-pad] = w
         x[1, :, pad:-pad] = w * hm
         x[2, :, pad:-pad] = w * (hv + hm * hm)
-        cells = np.arange(nlo, nhi) - lo + pad
-        i0 = cells[None, :] - k[:, None]
-        rows = np.arange(len(v))[:, None]
-        out = (1.0 - frac)[None, :, None] * x[:, rows, i0] + frac[None, :, None] * x[:, rows, i0 - 1]
+        # The speeds are sorted, so each whole-cell shift is a contiguous run of speed rows.
+        out = np.empty((3, len(v), nhi - nlo))
+        a0 = nlo - lo + pad
+        width = nhi - nlo
+        j = 0
+        while j < len(v):
+            kj = int(k[j])
+            e = j + int(np.searchsorted(k[j:], kj, side="right"))
+            src = x[:, j:e, a0 - kj : a0 - kj + width]
+            src1 = x[:, j:e, a0 - kj - 1 : a0 - kj - 1 + width]
+            fj = frac[j:e, None]
+            out[:, j:e] = src + fj * (src1 - src)
+            j = e
         self.W[:, lo:hi] = 0.0
         self.W[:, nlo:nhi] = out[0]
         wc = out[0].sum(axis=0)

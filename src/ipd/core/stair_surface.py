@@ -240,7 +240,9 @@ def plank_at_pitch(stairs: Staircase, xc: float, th: float, length: float) -> fl
     xl, xr = xc - length / 2 * c, xc + length / 2 * c
     z = max(stairs.height(xl) - t * (xl - xc), stairs.height(xr) - t * (xr - xc))
     run, x0 = stairs.run_in, stairs.x0_in
-    for k in range(max(1, math.floor((xl - x0) / run) + 1), min(stairs.steps, math.ceil((xr - x0) / run) + 1) + 1):
+    for k in range(
+        max(1, math.floor((xl - x0) / run) + 1), min(stairs.steps, math.ceil((xr - x0) / run) + 1) + 1
+    ):
         x = x0 + (k - 1) * run
         if xl < x < xr:
             z = max(z, k * stairs.rise_in - t * (x - xc))

@@ -43,6 +43,7 @@ import jaus_codec as jc
 from ipd.core.frames import STOP, ActuatorCommand, SensorFrame
 from ipd.core.perception import Perception, drive_sign
 from ipd.core.profile import ANDROS, PlatformProfile
+from ipd.core.stair_geometry import StairParams
 from ipd.service.access import AllowList
 from ipd.service.behaviours import BEHAVIOURS, WRENCH_PV, running_code
 from ipd.service.discovery import Discovery, DiscoveryConfig, Received
@@ -200,7 +201,8 @@ class Controller:
         self.supervisor.begin(t)
         queries = self.endpoint.receive(inbox)  # commands are applied now, in arrival order
 
-        self.percepts = percepts = self.perception.update(frame, drive_sign(self._command_out))
+        cmd_out = self._command_out  # the drive hint, and the estimator's odometry
+        self.percepts = percepts = self.perception.update(frame, drive_sign(cmd_out), cmd_out.linear_x_pct)
         self._safety(percepts)
         command = self._command_out = self.supervisor.decide(percepts)
 
@@ -227,11 +229,13 @@ class Controller:
         elif self.lifecycle.top == "Initialize":
             self.lifecycle.fire("initialized")
 
-    def _fresh_perception(self, mode: str) -> None:
+    def _fresh_perception(self, mode: str, target: Any = None) -> None:
         """A fresh signal chain for each behaviour, exactly as ``ipd sim`` starts one: filter and
-        counter state from a long idle spell must not leak into the count."""
+        counter state from a long idle spell must not leak into the count. ``target``: the flight,
+        when the behaviour climbs one (the stair-position estimator needs it)."""
         self.perception = Perception(self.profile)
-        self.perception.reset(mode)
+        stairs = target if isinstance(target, StairParams) else None
+        self.perception.reset(mode, stairs)  # type: ignore[arg-type]
 
     def _steps_counted(self) -> int:
         return int(getattr(self.percepts, "step_count", 0) or 0)

@@ -72,8 +72,8 @@ def run_behavior(
     if noise is not None:
         robot_kw["noise"] = noise
     robot = SimulatedRobot(params, direction, **robot_kw)
-    perception = Perception(profile)
-    perception.reset(direction)
+    perception = Perception(profile)  # the profile's counter (docs/stair_counter.md)
+    perception.reset(direction, params)
     runner = BehaviorRunner(tree_for(direction, params, profile, controller), profile, namespace)
     limit = default_max_time_s(params) if max_time_s is None else max_time_s
     max_ticks = math.ceil(limit * profile.tick_hz)
@@ -88,7 +88,7 @@ def run_behavior(
             runner.halt()
             break
         frame = robot.read(t)
-        p = perception.update(frame, drive_sign=(cmd.linear_x_pct > 0) - (cmd.linear_x_pct < 0))
+        p = perception.update(frame, (cmd.linear_x_pct > 0) - (cmd.linear_x_pct < 0), cmd.linear_x_pct)
         cmd = runner.tick(p)
         robot.write(cmd, t)
         if runner.stage >= 1:  # the skew the guard is there for: after the opening alignment

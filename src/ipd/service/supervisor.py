@@ -82,7 +82,7 @@ class Supervisor:
         halt_controller: str,
         namespace: str,
         event: Callable[..., None],
-        fresh_perception: Callable[[str], None],
+        fresh_perception: Callable[[str, Any], None],
         steps_counted: Callable[[], int],
     ) -> None:
         """``event`` is the controller's event sink; ``fresh_perception(mode)`` restarts its signal
@@ -159,7 +159,7 @@ class Supervisor:
         self.teleop = STOP
         self._fire(behaviour.execute, "STOPPED", f"replaced by {behaviour.trigger.__name__}")
         if behaviour.perception_mode is not None:
-            self.fresh_perception(behaviour.perception_mode)
+            self.fresh_perception(behaviour.perception_mode, target)
         runner = BehaviorRunner(root, self.profile, self.namespace)
         self.last_tree = None
         self.running = RunningBehaviour(behaviour, runner, params, TreeRecorder(runner))
