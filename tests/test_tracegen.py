@@ -84,3 +84,30 @@ def test_ascent_starts_level_and_pitches_up_on_the_flippers_before_nosing_one():
     assert 0.0 < tr.pitch_deg[i1] < beta  # lifted by the raised flippers, not yet on the stair line
     assert max(tr.pitch_deg) == pytest.approx(beta, abs=0.5)
     assert abs(tr.pitch_deg[-1]) < 0.5  # level on the landing
+
+
+def test_surface_disturbances_keep_the_profile_and_add_texture():
+    """Overhang, rounding and texture (issue 12): the landing and the floor are still seen, the
+    texture is fixed to the surface (the same place reads the same) and has its RMS."""
+    import math
+
+    from ipd.core.stair_geometry import Staircase
+    from ipd.core.stair_surface import StairSurface, SurfaceSpec
+
+    st = Staircase(7.0, 11.0, 4, 0.0)
+    ideal = StairSurface(st)
+    rough = StairSurface(
+        st, SurfaceSpec(texture_rms_in=0.05, texture_seed=3, overhang_in=1.25, nosing_radius_in=0.25)
+    )
+    down = (0.0, -1.0)
+    for x in (-20.0, 5.5, 60.0, 200.0):  # floor, tread 1, the landing, far along the landing
+        d0 = ideal.raycast(x, 40.0, *down, 60.0)
+        d1 = rough.raycast(x, 40.0, *down, 60.0)
+        assert math.isfinite(d1) and abs(d1 - d0) < 0.25
+        assert rough.raycast(x, 40.0, *down, 60.0) == d1
+    xs = [float(x) for x in np.linspace(-30.0, -10.0, 400)]
+    tex = np.array([40.0 - rough.raycast(x, 40.0, *down, 60.0) for x in xs])
+    assert 0.03 < float(np.sqrt(np.mean(tex**2))) < 0.07
+    # The overhang: a vertical beam 0.5 in in front of riser 2 meets the nosing of tread 2, not tread 1.
+    assert abs(rough.raycast(10.5, 40.0, *down, 60.0) - (40.0 - 14.0)) < 0.25
+    assert abs(ideal.raycast(10.5, 40.0, *down, 60.0) - (40.0 - 7.0)) < 1e-9

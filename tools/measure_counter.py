@@ -1,7 +1,13 @@
 """Score the stair counter over generated traces of issue 3's envelope; prints one JSON object.
 
     .venv/bin/python tools/measure_counter.py [--n 300] [--seed 1] [--mode flight|ascend|descend]
-        [--sim 8] [--campaign 200] [--bench]
+        [--counter rules|estimator|both] [--conditions] [--sim 8] [--campaign 200] [--bench]
+
+``--counter``: which stair counter to score (``both``: each on the same traces). The estimator is
+given the flight as Set Behavior would (rise and run rounded to whole inches) and, on "flight"
+traces, starts "on_flight" (its place within a step unknown). ``--conditions``: issue 12's
+disturbances, one condition at a time over the same traces (``CONDITIONS``: surface texture 0-0.05
+in RMS, nosing overhang 0-1.25 in and rounding, GP2D12 noise 0.5-2 counts, flat or growing with range).
 
 Per mode: the fraction of traces whose final count is exact, the fraction whose whole event
 sequence (signs, in order) is exact, and the detection delay in 20 Hz samples from the true
@@ -22,20 +28,43 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
+from dataclasses import replace
 
 from ipd.core.profile import ANDROS, StairCounterTuning
 from ipd.hardware.sim.tracegen import TraceSpec, envelope, generate
 
+# Issue 12's disturbances: (name, TraceSpec fields). Each replaces the envelope's own noise draw
+# (0.5-1 count) where it sets the noise.
+CONDITIONS: list[tuple[str, dict]] = [
+    ("envelope", {}),
+    ("texture 0.025 in", {"texture_rms_in": 0.025}),
+    ("texture 0.05 in", {"texture_rms_in": 0.05}),
+    ("overhang 0.75 in", {"overhang_in": 0.75}),
+    ("overhang 1.25 in", {"overhang_in": 1.25}),
+    ("overhang 1 in, rounded 0.25 in", {"overhang_in": 1.0, "nosing_radius_in": 0.25}),
+    ("noise 0.5 count", {"noise_sd_counts": 0.5}),
+    ("noise 2 counts", {"noise_sd_counts": 2.0}),
+    ("noise 0.5 near -> 2 far", {"noise_sd_counts": 0.5, "noise_far_counts": 2.0}),
+    (
+        "all: texture 0.05, overhang 1.25, noise 2",
+        {"texture_rms_in": 0.05, "overhang_in": 1.25, "noise_sd_counts": 2.0},
+    ),
+]
 
-def detect(trace, tuning: StairCounterTuning) -> list[tuple[float, int]]:
+
+def detect(trace, tuning: StairCounterTuning, counter: str = "rules") -> list[tuple[float, int]]:
     from dataclasses import replace
 
     from ipd.core.frames import SensorFrame
     from ipd.core.perception import Perception
+    from ipd.core.stair_geometry import StairParams
 
     profile = replace(ANDROS, stair_counter=tuning)
-    p = Perception(profile)
-    p.reset("descend" if trace.spec.mode == "descend" else "ascend")
+    p = Perception(profile, counter)
+    spec = trace.spec
+    stairs = StairParams(round(spec.rise_in), round(spec.run_in), spec.steps)  # Set Behavior: whole inches
+    start = "on_flight" if spec.mode == "flight" else "approach"
+    p.reset("descend" if spec.mode == "descend" else "ascend", stairs, start)
     out = []
     for t, f, r in zip(trace.t, trace.front_adc, trace.rear_adc, strict=True):
         frame = SensorFrame(float(t), ir_front_adc=int(f), ir_rear_adc=int(r), ir_age_s=0.0)
@@ -45,13 +74,13 @@ def detect(trace, tuning: StairCounterTuning) -> list[tuple[float, int]]:
     return out
 
 
-def score(specs: list[TraceSpec], tuning: StairCounterTuning) -> dict:
+def score(specs: list[TraceSpec], tuning: StairCounterTuning, counter: str = "rules") -> dict:
     exact = seq_exact = 0
     delays: list[float] = []
     failures = []
     for spec in specs:
         tr = generate(spec)
-        det = detect(tr, tuning)
+        det = detect(tr, tuning, counter)
         true = [(e.t, e.delta) for e in tr.events]
         if sum(d for _, d in det) == tr.count:
             exact += 1
@@ -139,12 +168,31 @@ def campaign_score(n: int, seed: int) -> dict:
 
 
 def bench(n: int = 20000) -> dict:
-    """Microseconds per ``Perception.update`` and per bare ``StairCounter.update`` over a trace."""
+    """Microseconds per ``Perception.update`` and per bare ``StairCounter.update`` over a trace, and
+    per ``StairEstimator.update`` (median and p99 of single updates, an ascent with the drive hint
+    and the pitch; its flight model's one-off build, on a cache miss, in ms)."""
     import time
 
     from ipd.core.frames import SensorFrame
     from ipd.core.perception import Perception
     from ipd.core.stair_counter import StairCounter
+    from ipd.core.stair_estimator import StairEstimator, flight_model
+    from ipd.core.stair_geometry import StairParams
+
+    est_tr = generate(TraceSpec(mode="ascend", steps=12, speed_in_s=4.0, texture_rms_in=0.05, seed=1))
+    est = StairEstimator(ANDROS)
+    flight_model.cache_clear()
+    t0 = time.perf_counter()
+    est.reset(StairParams(7, 11, 12), "ascend")
+    t_build = time.perf_counter() - t0
+    singles = []
+    for _ in range(max(1, n // (4 * len(est_tr.t)))):
+        est.reset(StairParams(7, 11, 12), "ascend")
+        for t, f, r, th in zip(est_tr.t, est_tr.front_adc, est_tr.rear_adc, est_tr.pitch_deg, strict=True):
+            t1 = time.perf_counter()
+            est.update(float(t), int(f), int(r), 50.0, float(th))
+            singles.append(time.perf_counter() - t1)
+    singles.sort()
 
     tr = generate(TraceSpec(mode="flight", steps=12, speed_in_s=4.0, spike_prob=0.01, seed=1))
     rows = list(zip(tr.t.tolist(), tr.front_adc.tolist(), tr.rear_adc.tolist(), strict=True))
@@ -168,6 +216,9 @@ def bench(n: int = 20000) -> dict:
         "samples": reps * len(rows),
         "counter_us_per_update": round(t_counter * 1e6, 2),
         "perception_us_per_update": round(t_perc * 1e6, 2),
+        "estimator_us_per_update_median": round(singles[len(singles) // 2] * 1e6, 1),
+        "estimator_us_per_update_p99": round(singles[int(0.99 * (len(singles) - 1))] * 1e6, 1),
+        "estimator_model_build_ms": round(t_build * 1e3, 1),
     }
 
 
@@ -180,16 +231,23 @@ def main() -> None:
     ap.add_argument("--sim", type=int, default=0, help="also K scripted climbs each way in the simulator")
     ap.add_argument("--bench", action="store_true", help="time the counter (us per update)")
     ap.add_argument("--campaign", type=int, default=0, help="also the first N closed-loop campaign runs")
+    ap.add_argument("--counter", choices=["rules", "estimator", "both"], default="both")
+    ap.add_argument("--conditions", action="store_true", help="issue 12's disturbances, one at a time")
     args = ap.parse_args()
     tuning = ANDROS.stair_counter
     if args.prominence is not None:
-        from dataclasses import replace
-
         tuning = replace(tuning, prominence_counts=args.prominence)
     modes = args.mode or ["flight", "ascend", "descend"]
     result = {"prominence_counts": tuning.prominence_counts}
+    counters = ["rules", "estimator"] if args.counter == "both" else [args.counter]
+    conditions = CONDITIONS if args.conditions else CONDITIONS[:1]
     for i, mode in enumerate(modes if args.n > 0 else []):  # --n 0: simulator/campaign only
-        result[mode] = score(envelope(args.n, args.seed + i, mode), tuning)
+        specs = envelope(args.n, args.seed + i, mode)
+        for name, change in conditions:
+            cond = [replace(s, **change) for s in specs]
+            for counter in counters:
+                key = mode if not args.conditions else f"{mode} | {name}"
+                result.setdefault(key, {})[counter] = score(cond, tuning, counter)
     if args.sim:
         result["simulator"] = sim_score(args.sim, args.seed)
     if args.campaign:

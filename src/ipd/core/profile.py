@@ -88,7 +88,7 @@ class StairEstimatorTuning:
     """
 
     cell_in: float = 0.25  # grid spacing of the chassis position (a quarter of the 1-in sensor spacing)
-    speed_bin_in_s: float = 1.0  # spacing of the speed hypotheses
+    speed_bin_in_s: float = 2.0  # spacing of the speed hypotheses (a quarter of the top speed)
     # The GP2D12 through the TLC545 (thesis 2.3.1, fig. 4-1).
     ir_noise_counts: float = 1.0  # output noise sd (issue 12: 0.5-2 counts), plus 1/sqrt(12) quantisation
     spike_prob: float = 0.01  # a reading not of the surface (a spike, multipath): uniform over the range

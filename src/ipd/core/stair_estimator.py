@@ -55,7 +55,7 @@ _RAY_FROM_IN = 4.0  # rays are cast from this far above the contact line (inside
 # shortened by it: the contact line touches the nosings, so a ray from it could start on a surface
 _MAX_RANGE_IN = 60.0
 _PITCH_ALTERNATIVES = 5  # pitches tried across a transition's range (a fifth of beta apart at most)
-_TINY = 1e-9  # belief below this share of the peak is dropped from the support
+_TINY = 1e-6  # belief below this share of the peak is dropped from the support
 
 
 @dataclass(frozen=True, slots=True)

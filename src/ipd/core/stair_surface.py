@@ -141,7 +141,7 @@ class StairSurface:
         x_end = px + dx * max_range
         xa, xb = min(px, x_end), max(px, x_end)
         # Steps whose polyline can lie under the span (with the overhang reaching back).
-        k_lo = max(1, math.floor((xa - x0) / run) + 1)
+        k_lo = min(n, max(1, math.floor((xa - x0) / run) + 1))  # beyond the last riser: the landing
         k_hi = min(n, math.floor((xb + self.overhang - x0) / run) + 1)
         for k in range(k_lo, k_hi + 1):
             bx, bz = x0 + (k - 1) * run, (k - 1) * rise
