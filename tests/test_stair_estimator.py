@@ -89,7 +89,7 @@ def test_driving_on_a_level_floor_counts_nothing():
     rng = np.random.default_rng(5)
     counts = []
     for k in range(600):
-        adc = int(round(212.0 + rng.normal(0.0, 1.0)))  # a level beam 4 in above the floor
+        adc = round(212.0 + float(rng.normal(0.0, 1.0)))  # a level beam 4 in above the floor
         counts.append(est.update(k * 0.05, adc, adc, 40.0, 0.0).count)
     assert set(counts) == {0} and est.estimate is not None and est.estimate.phase == "before"
 
