@@ -42,6 +42,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         f"(default {DEFAULT_SLIP_RATE})",
     )  # fmt: skip
     parser.add_argument("--controller", choices=("thesis", "predictive"), default="predictive")
+    parser.add_argument("--counter", choices=("estimator", "rules"), default="rules", help="stair counter")
     parser.add_argument(
         "--connect-timeout",
         type=float,
@@ -141,7 +142,8 @@ def run(args: argparse.Namespace) -> int:
     os.makedirs(args.out, exist_ok=True)
     runs_path = os.path.join(args.out, "runs.jsonl")
     scenarios = [
-        campaign.draw_scenario(args.seed, i, args.slip_rate, args.controller) for i in range(args.runs)
+        campaign.draw_scenario(args.seed, i, args.slip_rate, args.controller, args.counter)
+        for i in range(args.runs)
     ]
     t0 = time.monotonic()
     try:
@@ -160,6 +162,7 @@ def run(args: argparse.Namespace) -> int:
         "runs": args.runs,
         "slip_rate": args.slip_rate,
         "controller": args.controller,
+        "counter": args.counter,
         "executor": args.executor,
         "workers": args.workers if args.executor == "local" else None,
         "ranges": {

@@ -53,6 +53,7 @@ class Scenario:
     start_heading_deg: float
     slips: tuple[str, ...]  # ``ipd sim --slip`` specs
     controller: str = "predictive"
+    counter: str = "rules"  # the stair counter (docs/stair_counter.md): "rules" or "estimator"
 
     def params(self) -> StairParams:
         return StairParams(self.rise_in, self.run_in, self.steps, self.heading_deg)
@@ -74,11 +75,17 @@ class Scenario:
             argv += ["--slip", s]
         if self.controller != "predictive":
             argv += ["--controller", self.controller]
+        if self.counter != "rules":
+            argv += ["--counter", self.counter]
         return shlex.join([*argv, "--json"])
 
 
 def draw_scenario(
-    campaign_seed: int, index: int, slip_rate: float = DEFAULT_SLIP_RATE, controller: str = "predictive"
+    campaign_seed: int,
+    index: int,
+    slip_rate: float = DEFAULT_SLIP_RATE,
+    controller: str = "predictive",
+    counter: str = "rules",
 ) -> Scenario:
     """Run ``index``'s scenario, drawn from its run seed alone (the draw order is part of the format)."""
     seed = run_seed(campaign_seed, index)
@@ -101,7 +108,18 @@ def draw_scenario(
     if back_u < slip_rate and steps >= 2:
         slips.append(_back_slip(direction, steps, float(back_n), float(back_at)))
     return Scenario(
-        index, seed, direction, rise, run, steps, heading, offset, start_heading, tuple(slips), controller
+        index,
+        seed,
+        direction,
+        rise,
+        run,
+        steps,
+        heading,
+        offset,
+        start_heading,
+        tuple(slips),
+        controller,
+        counter,
     )
 
 
@@ -152,12 +170,16 @@ def failure_class(summary: dict[str, Any]) -> str:
 def run_one(scenario: Scenario) -> dict[str, Any]:
     """Run one scenario; the record written to runs.jsonl. Never raises: a crash is a run with
     ``result`` "ERROR" and the exception as its reason."""
+    from dataclasses import replace
+
+    from ipd.core.profile import ANDROS
     from ipd.service.simulate import run_behavior
 
     try:
         summary = run_behavior(
             scenario.direction,
             scenario.params(),
+            profile=replace(ANDROS, counter=scenario.counter),
             seed=scenario.seed,
             controller=scenario.controller,
             disturbances=scenario.disturbances(),
