@@ -144,13 +144,15 @@ def sim_score(k: int, seed: int) -> dict:
     return out
 
 
-def campaign_score(n: int, seed: int) -> dict:
+def campaign_score(n: int, seed: int, counter: str = "rules") -> dict:
     """The closed loop: the campaign's own runs (trees + simulator + the drive hint)."""
+    from dataclasses import replace
+
     from ipd.lab.campaign import draw_scenario, run_one
 
     out: dict = {}
     for i in range(n):
-        sc = draw_scenario(seed, i)
+        sc = replace(draw_scenario(seed, i), counter=counter)
         rec = run_one(sc)
         d = out.setdefault(sc.direction, {"runs": 0, "count_exact": 0, "success": 0, "misses": []})
         d["runs"] += 1
@@ -251,7 +253,7 @@ def main() -> None:
     if args.sim:
         result["simulator"] = sim_score(args.sim, args.seed)
     if args.campaign:
-        result["campaign"] = campaign_score(args.campaign, args.seed)
+        result["campaign"] = {c: campaign_score(args.campaign, args.seed, c) for c in counters}
     if args.bench:
         result["bench"] = bench()
     print(json.dumps(result))
