@@ -235,6 +235,7 @@ def main() -> None:
     ap.add_argument("--campaign", type=int, default=0, help="also the first N closed-loop campaign runs")
     ap.add_argument("--counter", choices=["rules", "estimator", "both"], default="both")
     ap.add_argument("--conditions", action="store_true", help="issue 12's disturbances, one at a time")
+    ap.add_argument("--only", type=int, action="append", help="with --conditions: only CONDITIONS[i]")
     args = ap.parse_args()
     tuning = ANDROS.stair_counter
     if args.prominence is not None:
@@ -243,6 +244,8 @@ def main() -> None:
     result = {"prominence_counts": tuning.prominence_counts}
     counters = ["rules", "estimator"] if args.counter == "both" else [args.counter]
     conditions = CONDITIONS if args.conditions else CONDITIONS[:1]
+    if args.conditions and args.only:
+        conditions = [CONDITIONS[i] for i in args.only]
     for i, mode in enumerate(modes if args.n > 0 else []):  # --n 0: simulator/campaign only
         specs = envelope(args.n, args.seed + i, mode)
         for name, change in conditions:
