@@ -171,6 +171,23 @@ class PlatformProfile:
     link_rate_hz: float = 5.0  # thesis 2.1
     actuation_lag_s: float = 0.2  # thesis 5: the halt overshoot
     tick_hz: float = 20.0  # thesis 2.3.1: sensors polled at 20 Hz
+    # Rigid-body figures for the physics world (hardware/sim/physics, issue 13). The thesis gives none;
+    # all are engineering estimates for an Andros of this size, marked with their reasoning.
+    mass_lb: float = 485.0  # Remotec's published weight of the ANDROS F6A class, arm stowed
+    flipper_pair_mass_lb: float = 30.0  # one front or rear pair, belts and drums (estimate)
+    com_height_in: float = 9.0  # above the track contact line: deck ~14 in tall, arm stowed on top
+    com_forward_in: float = 0.0  # ahead of the contact line's centre (the kinematic world's C)
+    track_gauge_in: float = 17.0  # main-track centre to centre; fig. 2-2 gives 28 in overall width
+    flipper_outboard_in: float = 5.5  # flipper belt centre outboard of the main belt centre
+    belly_clearance_in: float = 4.0  # chassis underside above the track contact line
+    chassis_height_in: float = 10.0  # belly to deck
+    chassis_width_in: float = 11.0  # between the main tracks
+    # Drive force of one side's track motor at the belt: the 45 deg slope of thesis 2.1 needs
+    # m g sin 45 / 2 = 763 N a side for 220 kg; 1.5x that for the lurch over a nosing.
+    track_drive_force_n: float = 1150.0
+    # Flipper gear motor: stands the whole robot on one pair of flipper tips (full weight at the
+    # 16 in lever, 2158 N x 0.41 m, with 1.2x margin), a posture Andros operators use on obstacles.
+    flipper_torque_limit_nm: float = 1050.0
     # Calibrations.
     gp2d12: GP2D12Calibration = field(default_factory=GP2D12Calibration)
     dwt_front: DWTCalibration = field(default_factory=DWTCalibration)

@@ -1,0 +1,201 @@
+"""The Andros as a MuJoCo multibody, generated from ``ipd.core.profile`` (issue 13).
+
+Bodies (SI units in the MJCF; every number comes from the ``PlatformProfile``):
+
+* ``chassis``: a free body whose frame origin is the centre of the main-track contact line (the
+  kinematic world's C), x forward, z up. Its inertia is a box of the deck's size with the whole mass
+  less the flippers' at ``(com_forward_in, 0, com_height_in)``. Its belly box collides.
+* Main tracks: on each side a row of small wheels (spheres of ``track_radius_in``) on hinge joints,
+  axle to axle, every ~3 in, so a nosing between two wheels pokes in less than 0.4 in: the belt's
+  stiffness. Each wheel has a velocity servo at the side's belt speed.
+* Front and rear flipper pairs: one hinge each at the front / rear axle (+ raises the tip), range
+  ``flipper_min_deg..flipper_max_deg``, a velocity servo at ``flipper_rate_deg_s`` per 100 %
+  (a self-locking worm: it holds; needing more than ``flipper_torque_limit_nm`` is a hazard); each flipper belt a row of wheels out to the tip
+  ``flipper_length_in`` from the axle, driven with the main belt (the Andros drives flipper belts off
+  the main sprockets).
+* Sites ``ir_front`` / ``ir_rear``: the GP2D12s, ``ir_height_in`` above the contact line, beam (site
+  z axis) perpendicular to the chassis, downwards; MuJoCo rangefinders read along it.
+
+Tracks as rows of driven wheels is how MuJoCo users model tracked vehicles (MuJoCo has no belt
+primitive); spheres keep every contact a cheap sphere/box test.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from ipd.core.profile import PlatformProfile
+from ipd.hardware.sim.physics.stairs import IN, Flight
+
+LB = 0.45359237  # kg per lb
+WHEEL_PITCH_IN = (
+    2.0  # wheel spacing: a nosing between two 3 in wheels pokes in 0.17 in, the normal tilts <= 20 deg
+)
+# Idlers sit this far inside the belt line, the end rollers on it: on flat ground a belt bears on its
+# end rollers (8 contacts for the robot, not 48, which is most of the step's cost) and a nosing pressing
+# the belt between them meets an idler after 0.1 in.
+IDLER_SAG_IN = 0.1
+WHEEL_MASS_KG = 0.4  # one idler (urethane-tyred, 6 in): engineering estimate
+ROBOT_FRICTION = 0.05  # MuJoCo takes the larger of two geoms' friction: the surface's governs
+# Servo gains: high enough that the belt and flipper follow their command within a few percent under
+# load (wheel: 88 N m limit at 0.4 rad/s error; flipper: its whole torque at 2 deg/s error), low
+# enough for the implicit integrator at the chosen step.
+WHEEL_KV = 200.0  # N m s/rad: 9 % belt-speed error at 300 N traction on a wheel
+FLIPPER_KV = 16000.0  # N m s/rad: the motor's whole torque at a 4 deg/s error
+# Reflected inertia of the gear trains (armature): a flipper's ~300:1 worm drive reflects its motor
+# rotor's ~5e-5 kg m^2 as ~5 kg m^2 at the flipper; a belt's mass and drive shared among its wheels
+# ~0.02 kg m^2 per wheel. Physically there, and it keeps the stiff servos stable at the 10 ms step.
+FLIPPER_ARMATURE = 5.0
+WHEEL_ARMATURE = 0.02
+TIMESTEP_S = 0.01  # 5 steps a 20 Hz tick; contact time constant 0.02 s = 2 steps (MuJoCo's minimum)
+SOLVER_ITERATIONS = 20
+# Contact filtering: robot geoms collide with the world, never with each other.
+_ROBOT = 'contype="2" conaffinity="1"'
+_WORLD = 'contype="1" conaffinity="2"'
+
+
+@dataclass(frozen=True, slots=True)
+class Layout:
+    """Where the generated parts sit, in the chassis frame (inches), for sensors and truth."""
+
+    main_wheels_x_in: tuple[float, ...]
+    flipper_wheels_in: tuple[float, ...]  # distances from the axle along a flipper
+    half_length_in: float
+    radius_in: float
+    left_y_in: float
+    flipper_y_in: float
+
+
+def layout(profile: PlatformProfile) -> Layout:
+    half = profile.chassis_length_in / 2.0
+    n = max(2, round(profile.chassis_length_in / WHEEL_PITCH_IN) + 1)
+    xs = tuple(-half + i * profile.chassis_length_in / (n - 1) for i in range(n))
+    nf = max(1, round(profile.flipper_length_in / WHEEL_PITCH_IN))
+    fl = tuple(profile.flipper_length_in * (j + 1) / nf for j in range(nf))
+    return Layout(
+        xs,
+        fl,
+        half,
+        profile.track_radius_in,
+        profile.track_gauge_in / 2.0,
+        profile.track_gauge_in / 2.0 + profile.flipper_outboard_in,
+    )
+
+
+def _f(*v: float) -> str:
+    return " ".join(f"{x:.6g}" for x in v)
+
+
+def robot_mjcf(profile: PlatformProfile, lay: Layout) -> tuple[str, str]:
+    """(body XML, actuator XML) for the Andros."""
+    p, r = profile, profile.track_radius_in * IN
+    n_wheels = 2 * len(lay.main_wheels_x_in) + 4 * len(lay.flipper_wheels_in)
+    m_flip = p.flipper_pair_mass_lb * LB
+    m_chassis = p.mass_lb * LB - 2 * m_flip - n_wheels * WHEEL_MASS_KG
+    lx, wy = p.chassis_length_in * IN, p.chassis_width_in * IN
+    hz = p.chassis_height_in * IN
+    ixx = m_chassis * (wy**2 + hz**2) / 12.0
+    iyy = m_chassis * (lx**2 + hz**2) / 12.0
+    izz = m_chassis * (lx**2 + wy**2) / 12.0
+    com = (p.com_forward_in * IN, 0.0, p.com_height_in * IN)
+    belly_z = (p.belly_clearance_in + p.chassis_height_in / 2.0) * IN
+    body = [
+        '<body name="chassis" pos="0 0 0">',
+        '<freejoint name="root"/>',
+        f'<inertial pos="{_f(*com)}" mass="{m_chassis:.6g}" diaginertia="{_f(ixx, iyy, izz)}"/>',
+        f'<geom name="belly" type="box" pos="{_f(0, 0, belly_z)}" size="{_f(lx / 2, wy / 2, hz / 2)}" '
+        f'{_ROBOT} friction="{ROBOT_FRICTION}" rgba="0.35 0.4 0.3 1"/>',
+        f'<site name="com" pos="{_f(*com)}" size="0.01"/>',
+    ]
+    for name, u in (("ir_front", p.ir_front_x_in), ("ir_rear", p.ir_rear_x_in)):
+        body.append(
+            f'<site name="{name}" pos="{_f(u * IN, 0, p.ir_height_in * IN)}" euler="180 0 0" size="0.01"/>'
+        )
+    acts = []
+    for side, y in (("L", lay.left_y_in), ("R", -lay.left_y_in)):
+        last = len(lay.main_wheels_x_in) - 1
+        for i, x in enumerate(lay.main_wheels_x_in):
+            name = f"w{side}{i}"
+            body.append(_wheel(name, (x * IN, y * IN, r), r if i in (0, last) else r - IDLER_SAG_IN * IN))
+            acts.append(_servo(name, WHEEL_KV))
+    # Flippers: hinge at the axle (z = r above the contact line); + raises the tip.
+    m_axle = (lay.half_length_in * IN, 0.0, r)
+    for which, sign in (("front", 1.0), ("rear", -1.0)):
+        axis = "0 -1 0" if sign > 0 else "0 1 0"
+        lo, hi = p.flipper_min_deg, p.flipper_max_deg
+        lf = p.flipper_length_in * IN
+        body.append(f'<body name="{which}_flipper" pos="{_f(sign * m_axle[0], 0, m_axle[2])}">')
+        body.append(
+            f'<joint name="{which}" type="hinge" axis="{axis}" range="{lo} {hi}" limited="true" armature="{FLIPPER_ARMATURE}"/>'
+        )
+        izz_f = m_flip * lf**2 / 3.0
+        body.append(
+            f'<inertial pos="{_f(sign * lf / 2, 0, 0)}" mass="{m_flip:.6g}" diaginertia="{_f(izz_f / 20, izz_f, izz_f)}"/>'
+        )
+        for side, y in (("L", lay.flipper_y_in), ("R", -lay.flipper_y_in)):
+            body.append(
+                f'<geom type="capsule" fromto="{_f(0, y * IN, 0, sign * lf, y * IN, 0)}" size="{r * 0.6:.6g}" '
+                'contype="0" conaffinity="0" rgba="0.15 0.15 0.15 0.5"/>'
+            )
+            tip = len(lay.flipper_wheels_in) - 1
+            for j, d in enumerate(lay.flipper_wheels_in):
+                name = f"{which[0]}{side}{j}"
+                body.append(
+                    _wheel(name, (sign * d * IN, y * IN, 0.0), r if j == tip else r - IDLER_SAG_IN * IN)
+                )
+                acts.append(_servo(name, WHEEL_KV))
+        body.append("</body>")
+        acts.append(_servo(which, FLIPPER_KV))
+    body.append("</body>")
+    return "\n".join(body), "\n".join(acts)
+
+
+def _wheel(name: str, pos: tuple[float, float, float], r: float) -> str:
+    return (
+        f'<body name="{name}" pos="{_f(*pos)}"><joint name="{name}" type="hinge" axis="0 1 0" armature="{WHEEL_ARMATURE}"/>'
+        f'<geom name="{name}" type="sphere" size="{r:.6g}" mass="{WHEEL_MASS_KG}" {_ROBOT} '
+        f'friction="{ROBOT_FRICTION}" rgba="0.1 0.1 0.1 1"/></body>'
+    )
+
+
+def _servo(joint: str, kv: float) -> str:
+    """A velocity servo, not force-limited: MuJoCo's implicit integrator treats an unclamped servo's
+    damping implicitly (stable at any gain); a clamped one turns explicit and chatters at this step.
+    Motor limits are judged as hazards from the servo force instead (docs/physics_world.md)."""
+    return f'<velocity name="{joint}" joint="{joint}" kv="{kv}"/>'
+
+
+def world_mjcf(profile: PlatformProfile, flight: Flight) -> str:
+    """The whole MJCF: options, the floor, the flight, the robot (placed later by qpos)."""
+    lay = layout(profile)
+    body, acts = robot_mjcf(profile, lay)
+    stair = []
+    for name, kind, pos, size, mu in flight.geoms():
+        stair.append(
+            f'<geom name="{name}" type="{kind}" pos="{_f(*pos)}" size="{_f(*size)}" '
+            + ('euler="90 0 0" ' if kind == "cylinder" else "")
+            + f'friction="{mu}" {_WORLD} rgba="0.7 0.65 0.55 1"/>'
+        )
+    mu_floor = flight.options.floor_friction
+    return f"""<mujoco model="andros_on_stairs">
+<compiler angle="degree" autolimits="true"/>
+<option timestep="{TIMESTEP_S}" integrator="implicitfast" iterations="{SOLVER_ITERATIONS}" ls_iterations="6"
+        cone="pyramidal" gravity="0 0 -9.81"/>
+<size memory="8M"/>
+<visual><global offwidth="960" offheight="540"/></visual>
+<worldbody>
+<light pos="0 -3 4" dir="0 0.6 -0.8"/>
+<geom name="floor" type="plane" size="0 0 0.1" friction="{mu_floor}" {_WORLD} rgba="0.55 0.55 0.6 1"/>
+{chr(10).join(stair)}
+{body}
+</worldbody>
+<actuator>
+{acts}
+</actuator>
+<sensor>
+<rangefinder name="ir_front" site="ir_front"/>
+<rangefinder name="ir_rear" site="ir_rear"/>
+</sensor>
+</mujoco>
+"""

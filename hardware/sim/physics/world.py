@@ -1,0 +1,689 @@
+"""``PhysicsRobot``: the Andros on a flight in MuJoCo, behind the ``Hardware`` interface (issue 13).
+
+World B beside the kinematic world of ``ipd.hardware.sim.world``, with the same constructor
+arguments, the same ``GroundTruth`` / ``Hazard`` and the same sensor forms, so every loop, summary
+and campaign that drives ``SimulatedRobot`` drives this unchanged. ``read(t)`` steps the physics on
+the virtual clock to ``t`` and samples the sensors; ``write(cmd, t)`` hands the command to the
+Andros link of ``hardware/sim/link.py`` (5 Hz, 0.2 s late). Hazards are judged from the physics
+state (contacts, forces, poses): docs/physics_world.md says how and why each threshold.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+from collections import deque
+from collections.abc import Sequence
+from typing import Literal
+
+import mujoco
+import numpy as np
+
+from ipd.core.calibration import adc_to_volts, dwt_angle_deg, dwt_volts, gp2d12_distance_in, volts_to_adc
+from ipd.core.frames import NEVER, ActuatorCommand, SensorFrame
+from ipd.core.ir_model import GP2D12Model
+from ipd.core.profile import ANDROS, PlatformProfile
+from ipd.core.stair_geometry import Staircase, StairParams
+from ipd.hardware.sim.link import ActuationLink
+from ipd.hardware.sim.noise import Disturbance, LinearSlip, SensorDropout, SimNoise, YawSlip
+from ipd.hardware.sim.physics import model
+from ipd.hardware.sim.physics.stairs import IN, Flight, StairOptions
+from ipd.hardware.sim.world import GroundTruth, Hazard, ScalarRng
+
+G = 9.81
+_COMPASS_HZ = 20.0  # thesis 2.3.3
+_IR_MAX_RANGE_IN = 40.0  # beyond the GP2D12's 80 cm: "nothing in range"
+# TCM2 tilt: a fluid inclinometer reads the direction of specific force (gravity less acceleration),
+# so it errs while the chassis accelerates; its fluid settles with ~0.1 s time constant (estimate).
+TILT_TAU_S = 0.1
+SETTLE_S = 1.0  # the robot is dropped 0.1 in above its start surface and settles this long, brakes on
+
+# Hazard thresholds (docs/physics_world.md says why each).
+FALL_DROP_IN = 2.0  # issue 13: a drop of more than 2 in with no contact
+TIP_DWELL_S = 0.5  # centre of mass outside the support polygon this long: tipping, not a nose drop
+STRIKE_NORMAL_MAX_Z = math.sin(math.radians(20.0))  # a contact normal within 20 deg of horizontal
+STRIKE_FORCE_FRACTION = 0.5  # ... pressing with more than half the robot's weight: butting a face
+STALL_SPEED_FRACTION = 0.25  # "not moving": under a quarter of the commanded rate
+SLIP_WINDOW_S = 1.0  # track slip judged over one second of straight driving
+SLIP_THRESHOLD = 0.5  # the robot made less than half the belt's travel
+SLIP_MIN_PCT = 10.0  # below 10 % drive the belt speed is too small to judge
+STALL_DWELL_S = 0.25  # a flipper servo above the motor's torque limit this long: stalled
+LOST_TRACTION_FACTOR = 0.05  # a LinearSlip: the tread friction drops to 5 % until the slide is done
+_NONE4 = (None, None, None, None)
+
+
+def _wrap180(a: float) -> float:
+    a = math.fmod(a + 180.0, 360.0)
+    if a <= 0.0:
+        a += 360.0
+    return a - 180.0
+
+
+def _cross(o, a, b) -> float:
+    return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+
+def convex_hull(points: Sequence[tuple[float, float]]) -> list[tuple[float, float]]:
+    """Andrew's monotone chain, counter-clockwise, collinear points dropped."""
+    pts = sorted(set(points))
+    if len(pts) <= 2:
+        return pts
+    lower: list[tuple[float, float]] = []
+    for p in pts:
+        while len(lower) >= 2 and _cross(lower[-2], lower[-1], p) <= 0.0:
+            lower.pop()
+        lower.append(p)
+    upper: list[tuple[float, float]] = []
+    for p in reversed(pts):
+        while len(upper) >= 2 and _cross(upper[-2], upper[-1], p) <= 0.0:
+            upper.pop()
+        upper.append(p)
+    return lower[:-1] + upper[:-1]
+
+
+def inside_hull(hull: Sequence[tuple[float, float]], q: tuple[float, float], margin: float = 0.0) -> bool:
+    """``q`` inside the counter-clockwise hull or within ``margin`` of it (a degenerate hull -- one
+    point or a line -- has no inside, so only the margin counts)."""
+    if len(hull) < 3:
+        return any(math.dist(h, q) <= margin for h in hull) if margin > 0.0 else False
+    for i in range(len(hull)):
+        a, b = hull[i], hull[(i + 1) % len(hull)]
+        ex, ey = b[0] - a[0], b[1] - a[1]
+        if (ex * (q[1] - a[1]) - ey * (q[0] - a[0])) / math.hypot(ex, ey) < -margin:
+            return False
+    return True
+
+
+class PhysicsRobot:
+    """An Andros on a flight in MuJoCo. Arguments as ``SimulatedRobot``'s, plus ``options`` for the
+    flight's real-world features (``StairOptions``)."""
+
+    def __init__(
+        self,
+        params: StairParams,
+        direction: Literal["ascend", "descend"],
+        profile: PlatformProfile = ANDROS,
+        seed: int = 0,
+        start_offset_in: float = 24.0,
+        start_heading_deg: float | None = None,
+        noise: SimNoise | None = None,
+        disturbances: Sequence[Disturbance] = (),
+        start_front_flipper_deg: float = 0.0,
+        start_rear_flipper_deg: float = 0.0,
+        options: StairOptions | None = None,
+    ) -> None:
+        if direction not in ("ascend", "descend"):
+            raise ValueError(f"direction must be 'ascend' or 'descend', not {direction!r}")
+        self.params = params
+        self.direction = direction
+        self.profile = profile
+        self.noise = noise if noise is not None else SimNoise()
+        self.options = options if options is not None else StairOptions()
+        self.facing = 1 if direction == "ascend" else -1
+        lay = model.layout(profile)
+        self.layout = lay
+        reach = start_offset_in + profile.chassis_length_in + profile.flipper_length_in + 12.0
+        opts = self.options
+        if self.facing == -1 and opts.landing_depth_in < reach:  # the start pose must be on the landing
+            opts = StairOptions(**{**_asdict(opts), "landing_depth_in": reach})
+        self.flight = Flight(params, opts)
+        # The nosing line as a ``Staircase`` (nosing k at its leading edge), for harnesses that ask
+        # where the landing edge is; the solid geometry is ``flight``.
+        self.stair = Staircase(params.rise_in, params.run_in, params.steps, x0_in=-opts.overhang_in)
+        self.xml = model.world_mjcf(profile, self.flight)
+        self.m = mujoco.MjModel.from_xml_string(self.xml)
+        self.d = mujoco.MjData(self.m)
+        self._ids()
+        self._flipper_cmd = {"front": 0.0, "rear": 0.0}
+        self.link = ActuationLink(profile.link_rate_hz, profile.actuation_lag_s)
+        self._heading0 = float(params.heading_deg)
+        self._yaw0 = 0.0 if self.facing == 1 else math.pi
+        skew0 = 0.0 if start_heading_deg is None else _wrap180(start_heading_deg - params.heading_deg)
+        self._place(start_offset_in, skew0, start_front_flipper_deg, start_rear_flipper_deg)
+        # Seeded randomness: one stream per IR sensor, one for the rest (as the kinematic world).
+        ss = np.random.SeedSequence(seed)
+        s_front, s_rear, s_misc = (int(c.generate_state(1)[0]) for c in ss.spawn(3))
+        ir_noise = self.noise.ir()
+        self._ir_front = GP2D12Model(profile.gp2d12, ir_noise, ScalarRng(s_front))  # type: ignore[arg-type]
+        self._ir_rear = GP2D12Model(profile.gp2d12, ir_noise, ScalarRng(s_rear))  # type: ignore[arg-type]
+        self._rng = random.Random(s_misc)
+        self._yaw = [d for d in disturbances if isinstance(d, YawSlip)]
+        self._slips = [d for d in disturbances if isinstance(d, LinearSlip)]
+        self._dropouts = [d for d in disturbances if isinstance(d, SensorDropout)]
+        for d in (*self._yaw, *self._slips):
+            if (d.at_t is None) == (d.at_step is None):
+                raise ValueError(f"{d!r}: give exactly one of at_t, at_step")
+        self._slide: tuple[float, float, float] | None = None  # (start x, distance, give-up time)
+        self._t = 0.0
+        self._step = 0  # physics steps since t = 0
+        self._started = False
+        self._odometer = 0.0
+        self._truth: GroundTruth | None = None
+        self._hazards: list[Hazard] = []
+        self._last: dict[str, float] = {"ir": -NEVER, "dwt": -NEVER, "compass": -NEVER}
+        self._ir_vals: tuple[int, int, float, float] | None = None
+        self._dwt_vals: tuple[float, float, float, float] | None = None
+        self._compass_vals: tuple[float, float, float] | None = None
+        self._compass_k = 0
+        self._f_lp = np.array([0.0, 0.0, G])  # the TCM2's filtered specific force, world frame
+        self._v_prev = self.d.qvel[0:3].copy()
+        self._t_prev = 0.0
+        # Hazard state.
+        self._air_z: float | None = None
+        self._outside_since: float | None = None
+        self._tipped = False
+        self._striking: set[str] = set()
+        self._stall_since: dict[str, float | None] = {"front": None, "rear": None}
+        self._stalled = {"front": False, "rear": False}
+        self._slip_hist: deque[tuple[float, np.ndarray, np.ndarray, float, bool]] = deque()
+        self._slipping = False
+        self.max_strike_n = 0.0
+        self.contacts = 0
+
+    # --- construction -------------------------------------------------------------------------------
+    def _ids(self) -> None:
+        m = self.m
+        name = lambda kind, i: mujoco.mj_id2name(m, kind, i) or ""  # noqa: E731
+        self._chassis = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "chassis")
+        self._ff_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "front_flipper")
+        self._rf_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "rear_flipper")
+        robot_bodies = {i for i in range(m.nbody) if i == self._chassis or m.body_rootid[i] == self._chassis}
+        self._robot_geom = np.array([m.geom_bodyid[g] in robot_bodies for g in range(m.ngeom)])
+        self._geom_name = [name(mujoco.mjtObj.mjOBJ_GEOM, g) for g in range(m.ngeom)]
+        self._part = [_part_of(n) for n in self._geom_name]
+        self._stair_geoms = [
+            g for g in range(m.ngeom) if not self._robot_geom[g] and self._geom_name[g] not in ("floor", "")
+        ]
+        self._stair_friction = m.geom_friction[self._stair_geoms, 0].copy()
+        self._jnt = {
+            n: m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)] for n in ("front", "rear")
+        }
+        self._jdof = {
+            n: m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)] for n in ("front", "rear")
+        }
+        self._act = {n: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, n) for n in ("front", "rear")}
+        acts = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, i) for i in range(m.nu)]
+        self._left = np.array([i for i, a in enumerate(acts) if a[1] == "L" and a not in ("front", "rear")])
+        self._right = np.array([i for i, a in enumerate(acts) if a[1] == "R" and a not in ("front", "rear")])
+        self._ir_sensor = {
+            s: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, s) for s in ("ir_front", "ir_rear")
+        }
+        self._ir_adr = {
+            s: m.sensor_adr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, s)]
+            for s in ("ir_front", "ir_rear")
+        }
+        self._limits = (
+            math.radians(self.profile.flipper_min_deg),
+            math.radians(self.profile.flipper_max_deg),
+        )
+        self._weight_n = float(sum(m.body_mass)) * G
+
+    def _place(self, offset_in: float, skew_deg: float, front_deg: float, rear_deg: float) -> None:
+        """The start pose: ascent, front axle ``offset_in`` before riser 1 on the floor; descent, on
+        the landing facing the edge with the front axle ``offset_in`` back from it; then settle."""
+        p, d = self.profile, self.d
+        half = p.chassis_length_in / 2.0
+        if self.facing == 1:
+            x_c = -self.flight.options.overhang_in - offset_in - half
+            z_c = 0.0
+        else:
+            x_c = self.flight.landing_edge_x_in + offset_in + half
+            z_c = self.params.steps * self.params.rise_in
+        yaw = self._yaw0 - math.radians(skew_deg)
+        d.qpos[0:3] = (x_c * IN, 0.0, (z_c + 0.1) * IN)
+        d.qpos[3:7] = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
+        lo, hi = p.flipper_min_deg, p.flipper_max_deg
+        d.qpos[self._jnt["front"]] = math.radians(min(max(front_deg, lo), hi))
+        d.qpos[self._jnt["rear"]] = math.radians(min(max(rear_deg, lo), hi))
+        d.ctrl[:] = 0.0
+        mujoco.mj_step(self.m, d, nstep=round(SETTLE_S / self.m.opt.timestep))
+        d.time = 0.0
+
+    # --- the Hardware interface ---------------------------------------------------------------------
+    def read(self, t: float) -> SensorFrame:
+        self._advance(t)
+        return self._sample(t)
+
+    def write(self, command: ActuatorCommand, t: float) -> None:
+        self._advance(t)
+        self.link.latest = command.clamped()
+
+    def close(self) -> None:
+        """Nothing to release: the model lives in memory."""
+
+    # --- stepping -------------------------------------------------------------------------------------
+    def _advance(self, t: float) -> None:
+        if t < self._t:
+            raise ValueError(f"time went back: {t} < {self._t}")
+        if not self._started:
+            self._started = True
+            self._t = t
+            self._step = round(t / self.m.opt.timestep)
+            self._t_prev = t
+            self.link.start_at(t)
+            self._apply(self.link.effective)
+            self._trigger_time_disturbances(t)
+            self._hazard_checks(t)
+            return
+        if t == self._t:
+            return
+        self._truth = None
+        link = self.link
+        while True:
+            ts, te = link.next_sample_t(), link.next_effect_t()
+            if ts < t and ts <= te:
+                self._integrate(max(ts, self._t))
+                link.take_sample()
+                continue
+            if te <= t:
+                self._integrate(te)
+                link.apply_due()
+                self._apply(link.effective)
+                continue
+            break
+        self._integrate(t)
+        self._trigger_time_disturbances(t)
+        self._trigger_step_disturbances()
+        self._hazard_checks(t)
+
+    def _integrate(self, t1: float) -> None:
+        """Step the physics to ``t1`` under the effective command."""
+        target = round(t1 / self.m.opt.timestep)
+        n = target - self._step
+        if n > 0:
+            mujoco.mj_step(self.m, self.d, nstep=n)
+            self._step = target
+            v = self.link.effective.linear_x_pct * 0.01 * self.profile.max_speed_in_s
+            self._odometer += abs(v) * (t1 - self._t)
+        self._t = max(self._t, t1)
+        if self._slide is not None:
+            self._check_slide()
+
+    def _apply(self, cmd: ActuatorCommand) -> None:
+        """The Andros embedded controller: belt speeds from linear X and rotational Z (skid steer:
+        the sides differ by yaw rate x gauge), flipper rates from the track commands."""
+        p, d = self.profile, self.d
+        v = cmd.linear_x_pct * 0.01 * p.max_speed_in_s * IN
+        w = -cmd.rotational_z_pct * 0.01 * math.radians(p.max_turn_rate_deg_s)  # + clockwise = -z
+        half_gauge = p.track_gauge_in * IN / 2.0
+        r = p.track_radius_in * IN
+        d.ctrl[self._left] = (v - w * half_gauge) / r
+        d.ctrl[self._right] = (v + w * half_gauge) / r
+        rate = math.radians(p.flipper_rate_deg_s)
+        self._flipper_cmd = {
+            "front": cmd.front_track_pct * 0.01 * rate,
+            "rear": cmd.rear_track_pct * 0.01 * rate,
+        }
+        for which in ("front", "rear"):
+            self._drive_flipper(which, self._flipper_cmd[which])
+
+    def _drive_flipper(self, which: str, rate: float) -> None:
+        """The flipper gear motor is a self-locking worm: it holds and drives whatever the structure
+        can carry; a torque above the motor's own limit held for STALL_DWELL_S is judged a stall
+        (the hazard), not simulated."""
+        self.d.ctrl[self._act[which]] = rate
+
+    # --- disturbances ---------------------------------------------------------------------------------
+    def _trigger_time_disturbances(self, t: float) -> None:
+        for dist in [x for x in self._yaw if x.at_t is not None and x.at_t <= t]:
+            self._yaw.remove(dist)
+            self._kick_yaw(dist.deg)
+        for dist in [x for x in self._slips if x.at_t is not None and x.at_t <= t]:
+            self._slips.remove(dist)
+            self._start_slide(dist)
+
+    def _trigger_step_disturbances(self) -> None:
+        if not (self._yaw or self._slips):
+            return
+        k = self.truth.nosings_passed
+        for dist in [x for x in self._yaw if x.at_step is not None and k >= x.at_step]:
+            self._yaw.remove(dist)
+            self._kick_yaw(dist.deg)
+        for dist in [x for x in self._slips if x.at_step is not None and k >= x.at_step]:
+            self._slips.remove(dist)
+            self._start_slide(dist)
+
+    def _kick_yaw(self, deg: float) -> None:
+        """A heading kick (+ clockwise): the chassis turned about the vertical through its origin."""
+        d = self.d
+        a = -math.radians(deg)
+        q = np.array([math.cos(a / 2), 0.0, 0.0, math.sin(a / 2)])
+        out = np.zeros(4)
+        mujoco.mju_mulQuat(out, q, d.qpos[3:7].copy())
+        d.qpos[3:7] = out
+        mujoco.mj_forward(self.m, d)
+        self._truth = None
+
+    def _start_slide(self, dist: LinearSlip) -> None:
+        """A slide down the flight: the treads lose traction (friction x 0.05) until the robot has
+        slid ``steps * run`` or 3 s per step have passed; the slide itself is physics."""
+        self.m.geom_friction[self._stair_geoms, 0] = self._stair_friction * LOST_TRACTION_FACTOR
+        self._slide = (
+            float(self.d.qpos[0]),
+            dist.steps * self.params.run_in * IN,
+            self._t + 3.0 * dist.steps,
+        )
+
+    def _check_slide(self) -> None:
+        assert self._slide is not None
+        x0, dist, give_up = self._slide
+        if abs(float(self.d.qpos[0]) - x0) >= dist or self._t >= give_up:
+            self.m.geom_friction[self._stair_geoms, 0] = self._stair_friction
+            self._slide = None
+
+    # --- pose -----------------------------------------------------------------------------------------
+    def _chassis_frame(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.d.xpos[self._chassis], self.d.xmat[self._chassis].reshape(3, 3)
+
+    def _pitch_roll_yaw(self) -> tuple[float, float, float]:
+        _, r = self._chassis_frame()
+        pitch = math.asin(max(-1.0, min(1.0, r[2, 0])))
+        roll = math.atan2(r[2, 1], r[2, 2])
+        yaw = math.atan2(r[1, 0], r[0, 0])
+        return pitch, roll, yaw
+
+    def _chassis_point(self, x_in: float, z_in: float = 0.0) -> np.ndarray:
+        pos, r = self._chassis_frame()
+        return pos + r @ np.array([x_in * IN, 0.0, z_in * IN])
+
+    def _flipper_tip(self, body: int, sign: float) -> np.ndarray:
+        p = self.profile
+        pos, r = self.d.xpos[body], self.d.xmat[body].reshape(3, 3)
+        return pos + r @ np.array([sign * p.flipper_length_in * IN, 0.0, -p.track_radius_in * IN])
+
+    def pose_points(self) -> list[tuple[float, float]]:
+        """Body polyline at the contact line in the stair frame (rear tip, rear axle, front axle,
+        front tip), inches, for pictures: the same form as ``SimulatedRobot.pose_points``."""
+        half = self.profile.chassis_length_in / 2.0
+        pts = (
+            self._flipper_tip(self._rf_body, -1.0),
+            self._chassis_point(-half),
+            self._chassis_point(half),
+            self._flipper_tip(self._ff_body, 1.0),
+        )
+        return [(float(q[0]) / IN, float(q[2]) / IN) for q in pts]
+
+    def chassis_outline(self) -> list[tuple[float, float]]:
+        """The deck's side-view rectangle (x, z) in the stair frame, inches, for pictures."""
+        p = self.profile
+        half, b, h = (
+            p.chassis_length_in / 2.0,
+            p.belly_clearance_in,
+            p.belly_clearance_in + p.chassis_height_in,
+        )
+        return [
+            (float(q[0]) / IN, float(q[2]) / IN)
+            for q in (self._chassis_point(x, z) for x, z in ((-half, b), (half, b), (half, h), (-half, h)))
+        ]
+
+    def ir_beams(self) -> list[tuple[float, float, float, float]]:
+        """(x, z, dx, dz) of each IR sensor and its unit beam in the stair frame, for plots."""
+        out = []
+        for s in ("ir_front", "ir_rear"):
+            sid = self._ir_sensor[s]
+            pos, r = self.d.site_xpos[sid], self.d.site_xmat[sid].reshape(3, 3)
+            out.append((float(pos[0]) / IN, float(pos[2]) / IN, float(r[0, 2]), float(r[2, 2])))
+        return out
+
+    def _ir_distance_in(self, site: str) -> float:
+        """The site's MuJoCo rangefinder (it excludes the chassis the GP2D12 sits on); -1 = no hit."""
+        dist = float(self.d.sensordata[self._ir_adr[site]]) / IN
+        return dist if 0.0 <= dist <= _IR_MAX_RANGE_IN else math.inf
+
+    # --- ground truth ---------------------------------------------------------------------------------
+    @property
+    def truth(self) -> GroundTruth:
+        if self._truth is None:
+            self._truth = self._make_truth()
+        return self._truth
+
+    @property
+    def skew_deg(self) -> float:
+        _, _, yaw = self._pitch_roll_yaw()
+        return _wrap180(-math.degrees(yaw - self._yaw0))
+
+    @property
+    def hazards(self) -> tuple[Hazard, ...]:
+        return tuple(self._hazards)
+
+    def _passed(self, x_in: float) -> int:
+        """Nosings a point at stair-frame ``x_in`` has passed in the direction the robot faced."""
+        xs = self.flight.nosings_x_in()
+        if self.facing == 1:
+            return sum(1 for xn in xs if xn <= x_in)
+        return sum(1 for xn in xs if xn >= x_in)
+
+    def _make_truth(self) -> GroundTruth:
+        p = self.profile
+        half = p.chassis_length_in / 2.0
+        pitch, _, _ = self._pitch_roll_yaw()
+        pos, _ = self._chassis_frame()
+        fa = float(self._chassis_point(half)[0]) / IN
+        ra = float(self._chassis_point(-half)[0]) / IN
+        xs = [q[0] for q in self.pose_points()]
+        edge, first = self.flight.landing_edge_x_in, self.flight.nosing_x_in(1)
+        on_landing = min(ra, fa) >= edge
+        on_floor = max(ra, fa) < first
+        level = abs(pitch) < math.radians(1.5)
+        clear = min(xs) > edge if self.facing == 1 else max(xs) < first
+        foot = self.ir_beams()[0]
+        foot_x = foot[0] + foot[2] * p.ir_height_in
+        return GroundTruth(
+            t=self._t,
+            x_in=float(pos[0]) / IN,
+            z_in=float(pos[2]) / IN,
+            pitch_deg=math.degrees(pitch),
+            heading_deg=(self._heading0 + self.skew_deg) % 360.0,
+            front_flipper_deg=math.degrees(float(self.d.qpos[self._jnt["front"]])),
+            rear_flipper_deg=math.degrees(float(self.d.qpos[self._jnt["rear"]])),
+            nosings_passed=self._passed(fa),
+            ir_nosings_passed=self._passed(foot_x),
+            on_landing=on_landing,
+            on_floor=on_floor,
+            left_stairs=level and clear,
+            hazards=tuple(self._hazards),
+            skew_deg=self.skew_deg,
+            distance_travelled_in=self._odometer,
+            front_axle_x_in=fa,
+            rear_axle_x_in=ra,
+        )
+
+    # --- hazards --------------------------------------------------------------------------------------
+    def _hazard(self, kind: str, t: float, detail: str) -> None:
+        self._hazards.append(Hazard(kind, t, detail))
+        self._truth = None
+
+    def _hazard_checks(self, t: float) -> None:
+        m, d = self.m, self.d
+        n = d.ncon
+        g1, g2 = d.contact.geom1[:n], d.contact.geom2[:n]
+        support: list[tuple[float, float]] = []
+        force = np.zeros(6)
+        strike_limit = STRIKE_FORCE_FRACTION * self._weight_n
+        striking: set[str] = set()
+        pushes: dict[tuple[str, str], float] = {}
+        for i in range(n):
+            a, b = int(g1[i]), int(g2[i])
+            ra, rb = self._robot_geom[a], self._robot_geom[b]
+            if ra == rb:
+                continue
+            robot, other = (a, b) if ra else (b, a)
+            c = d.contact[i]
+            support.append((float(c.pos[0]), float(c.pos[1])))
+            if abs(float(c.frame[2])) < STRIKE_NORMAL_MAX_Z and self._geom_name[other] != "floor":
+                mujoco.mj_contactForce(m, d, i, force)
+                part = self._part[robot]
+                key = (part, self._geom_name[other])
+                pushes[key] = pushes.get(key, 0.0) + float(force[0])
+        for (part, face), f in pushes.items():
+            self.max_strike_n = max(self.max_strike_n, f)
+            if f > strike_limit:
+                striking.add(part)
+                if part not in self._striking:
+                    self._hazard(
+                        "riser_strike",
+                        t,
+                        f"{part} pressed {f:.0f} N on {face}'s face (limit {strike_limit:.0f} N)",
+                    )
+        self._striking = striking
+        self.contacts = len(support)
+        z = float(d.qpos[2]) / IN
+        # Fall: no contact at all, and the chassis has dropped > 2 in since contact was lost.
+        if not support:
+            if self._air_z is None:
+                self._air_z = max(z, self._z_prev) if hasattr(self, "_z_prev") else z
+            elif self._air_z - z > FALL_DROP_IN and self._air_z != math.inf:
+                self._hazard("fall", t, f"dropped {self._air_z - z:.1f} in with no contact")
+                self._air_z = math.inf  # once per flight through the air
+        else:
+            self._air_z = None
+        self._z_prev = z
+        # Tip-over: roll/pitch past the static limits, or the centre of mass outside the support.
+        pitch, roll, _ = self._pitch_roll_yaw()
+        p = self.profile
+        roll_lim = math.atan2(p.track_gauge_in / 2.0, p.com_height_in)
+        pitch_lim = math.atan2(p.chassis_length_in / 2.0 + p.flipper_length_in, p.com_height_in)
+        com = d.subtree_com[self._chassis]
+        outside = bool(support) and not inside_hull(convex_hull(support), (float(com[0]), float(com[1])))
+        if outside:
+            if self._outside_since is None:
+                self._outside_since = t
+        else:
+            self._outside_since = None
+        over = abs(roll) > roll_lim or abs(pitch) > pitch_lim
+        dwelt = self._outside_since is not None and t - self._outside_since >= TIP_DWELL_S
+        if (over or dwelt) and not self._tipped:
+            why = (
+                f"roll {math.degrees(roll):+.0f} deg, pitch {math.degrees(pitch):+.0f} deg past the static "
+                f"limits ({math.degrees(roll_lim):.0f} / {math.degrees(pitch_lim):.0f} deg)"
+                if over
+                else f"centre of mass outside the support polygon for {TIP_DWELL_S} s"
+            )
+            self._hazard("tip_over", t, why)
+        self._tipped = over or dwelt
+        # Flippers: driven into a mechanical stop, or needing more than the motor's torque.
+        for which in ("front", "rear"):
+            act, q = self._act[which], float(d.qpos[self._jnt[which]])
+            want = self._flipper_cmd[which]
+            at_stop = (q <= self._limits[0] + 0.01 and want < 0.0) or (
+                q >= self._limits[1] - 0.01 and want > 0.0
+            )
+            over = want != 0.0 and abs(float(d.actuator_force[act])) > p.flipper_torque_limit_nm
+            if at_stop:
+                if not self._stalled[which]:
+                    self._stalled[which] = True
+                    self._hazard(
+                        "flipper_stop_fault",
+                        t,
+                        f"{which} flipper driven into its stop ({math.degrees(q):+.0f} deg)",
+                    )
+                continue
+            if not over:
+                self._stall_since[which] = None
+                self._stalled[which] = False
+                continue
+            since = self._stall_since[which]
+            if since is None:
+                self._stall_since[which] = t
+            elif t - since >= STALL_DWELL_S and not self._stalled[which]:
+                self._stalled[which] = True
+                self._hazard(
+                    "flipper_stall",
+                    t,
+                    f"{which} flipper needed {abs(float(d.actuator_force[act])):.0f} N m for {STALL_DWELL_S} s at "
+                    f"{math.degrees(q):+.0f} deg (motor limit {p.flipper_torque_limit_nm:.0f} N m)",
+                )
+        # Track slip over the last second of straight driving.
+        cmd = self.link.effective
+        straight = abs(cmd.linear_x_pct) >= SLIP_MIN_PCT and cmd.rotational_z_pct == 0.0
+        pos, r = self._chassis_frame()
+        hist = self._slip_hist
+        hist.append((t, pos.copy(), r[:, 0].copy(), cmd.linear_x_pct, straight))
+        while hist and t - hist[0][0] > SLIP_WINDOW_S + 1e-9:
+            hist.popleft()
+        if len(hist) >= 2 and t - hist[0][0] >= SLIP_WINDOW_S - 1e-9 and all(h[4] for h in hist):
+            t0, p0, ax0, _, _ = hist[0]
+            belt = (
+                sum(abs(h[3]) for h in list(hist)[1:]) * 0.01 * p.max_speed_in_s * (t - t0) / (len(hist) - 1)
+            )
+            sign = 1.0 if cmd.linear_x_pct > 0 else -1.0
+            axis = ax0 + r[:, 0]
+            made = sign * float(np.dot(pos - p0, axis / np.linalg.norm(axis))) / IN
+            slip = 1.0 - made / belt if belt > 0 else 0.0
+            if slip > SLIP_THRESHOLD and not self._slipping:
+                self._slipping = True
+                self._hazard(
+                    "track_slip", t, f"made {made:.1f} in of {belt:.1f} in belt travel in {SLIP_WINDOW_S} s"
+                )
+            elif slip < SLIP_THRESHOLD / 2:
+                self._slipping = False
+
+    # --- sensors --------------------------------------------------------------------------------------
+    def _dropped(self, device: str, t: float) -> bool:
+        return any(x.device == device and x.at_t <= t < x.at_t + x.duration_s for x in self._dropouts)
+
+    def _sample(self, t: float) -> SensorFrame:
+        p, noise, rng, last, d = self.profile, self.noise, self._rng, self._last, self.d
+        drops = bool(self._dropouts)
+        if not (drops and self._dropped("ir", t)):
+            d_front, d_rear = self._ir_distance_in("ir_front"), self._ir_distance_in("ir_rear")
+            af, ar = self._ir_front.sample(t, d_front), self._ir_rear.sample(t, d_rear)
+            cal = p.gp2d12
+            self._ir_vals = (af, ar, gp2d12_distance_in(af, cal), gp2d12_distance_in(ar, cal))
+            last["ir"] = t
+        if not (drops and self._dropped("dwt", t)):
+            sd, cf, cr = noise.dwt_sd_v, p.dwt_front, p.dwt_rear
+            phi_f = math.degrees(float(d.qpos[self._jnt["front"]]))
+            phi_r = math.degrees(float(d.qpos[self._jnt["rear"]]))
+            vf = dwt_volts(phi_f, cf) + (sd and sd * rng.gauss())
+            vr = dwt_volts(phi_r, cr) + (sd and sd * rng.gauss())
+            vf = adc_to_volts(volts_to_adc(vf, cf.vref), cf.vref)
+            vr = adc_to_volts(volts_to_adc(vr, cr.vref), cr.vref)
+            self._dwt_vals = (vf, vr, dwt_angle_deg(vf, cf), dwt_angle_deg(vr, cr))
+            last["dwt"] = t
+        # TCM2 tilt: specific force over the last tick, low-passed, in the chassis frame.
+        dt = t - self._t_prev
+        v = d.qvel[0:3].copy()
+        if dt > 0.0:
+            f = (v - self._v_prev) / dt + np.array([0.0, 0.0, G])
+            self._f_lp += (f - self._f_lp) * (dt / (TILT_TAU_S + dt))
+        self._v_prev, self._t_prev = v, t
+        if self._compass_k / _COMPASS_HZ <= t:
+            while self._compass_k / _COMPASS_HZ <= t:
+                self._compass_k += 1
+            if not (drops and self._dropped("compass", t)):
+                _, r = self._chassis_frame()
+                fb = r.T @ self._f_lp
+                tilt_pitch = math.degrees(math.atan2(fb[0], fb[2]))
+                tilt_roll = math.degrees(math.atan2(fb[1], fb[2]))
+                true_pitch = math.degrees(self._pitch_roll_yaw()[0])
+                sd = (
+                    noise.compass_sd_incline_deg
+                    if abs(true_pitch) > noise.compass_incline_deg
+                    else noise.compass_sd_level_deg
+                )
+                h = (self._heading0 + self.skew_deg) + (sd and sd * rng.gauss())
+                h = (round(h * 10.0) / 10.0) % 360.0
+                tilt = noise.tilt_sd_deg
+                self._compass_vals = (
+                    h,
+                    round((tilt_pitch + (tilt and tilt * rng.gauss())) * 10.0) / 10.0,
+                    round((tilt_roll + (tilt and tilt * rng.gauss())) * 10.0) / 10.0,
+                )
+                last["compass"] = t
+        ir, dwt, comp = self._ir_vals or _NONE4, self._dwt_vals or _NONE4, self._compass_vals or _NONE4
+        return SensorFrame(
+            t, ir[0], ir[1], ir[2], ir[3], dwt[0], dwt[1], dwt[2], dwt[3], comp[0], comp[1], comp[2],
+            t - last["ir"], t - last["dwt"], t - last["compass"],
+        )  # fmt: skip
+
+
+def _part_of(geom: str) -> str:
+    """The robot part a geom belongs to: belly, front/rear flipper pair, main tracks."""
+    if geom == "belly":
+        return "belly"
+    return {"f": "front flipper", "r": "rear flipper"}.get(geom[:1], "main tracks")
+
+
+def _asdict(o: StairOptions) -> dict:
+    return {f: getattr(o, f) for f in o.__slots__}  # type: ignore[attr-defined]
