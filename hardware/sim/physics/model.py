@@ -10,7 +10,8 @@ Bodies (SI units in the MJCF; every number comes from the ``PlatformProfile``):
   stiffness. Each wheel has a velocity servo at the side's belt speed.
 * Front and rear flipper pairs: one hinge each at the front / rear axle (+ raises the tip), range
   ``flipper_min_deg..flipper_max_deg``, a velocity servo at ``flipper_rate_deg_s`` per 100 %
-  (a self-locking worm: it holds; needing more than ``flipper_torque_limit_nm`` is a hazard); each flipper belt a row of wheels out to the tip
+  (a self-locking worm: it holds; needing more than ``flipper_torque_limit_nm`` is a hazard);
+  each flipper belt a row of wheels out to the tip
   ``flipper_length_in`` from the axle, driven with the main belt (the Andros drives flipper belts off
   the main sprockets).
 * Sites ``ir_front`` / ``ir_rear``: the GP2D12s, ``ir_height_in`` above the contact line, beam (site
@@ -22,7 +23,6 @@ primitive); spheres keep every contact a cheap sphere/box test.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 from ipd.core.profile import PlatformProfile
@@ -30,7 +30,7 @@ from ipd.hardware.sim.physics.stairs import IN, Flight
 
 LB = 0.45359237  # kg per lb
 WHEEL_PITCH_IN = (
-    2.0  # wheel spacing: a nosing between two 3 in wheels pokes in 0.17 in, the normal tilts <= 20 deg
+    1.0  # wheel spacing: a nosing between two wheels pokes in 0.04 in, its normal tilts <= 10 deg
 )
 # Idlers sit this far inside the belt line, the end rollers on it: on flat ground a belt bears on its
 # end rollers (8 contacts for the robot, not 48, which is most of the step's cost) and a nosing pressing
@@ -41,13 +41,19 @@ ROBOT_FRICTION = 0.05  # MuJoCo takes the larger of two geoms' friction: the sur
 # Servo gains: high enough that the belt and flipper follow their command within a few percent under
 # load (wheel: 88 N m limit at 0.4 rad/s error; flipper: its whole torque at 2 deg/s error), low
 # enough for the implicit integrator at the chosen step.
-WHEEL_KV = 200.0  # N m s/rad: 9 % belt-speed error at 300 N traction on a wheel
+WHEEL_KV = 2000.0  # N m s/rad: 1 % belt-speed error at 300 N traction on a wheel
 FLIPPER_KV = 16000.0  # N m s/rad: the motor's whole torque at a 4 deg/s error
+# The motor drives' speed ramps (first-order time constants): a 220 kg robot's belts come up to
+# speed in ~0.3 s (0.1 g at 8 in/s: no wheelie, no launch), the flippers' worm gears in ~0.1 s.
+BELT_RAMP_S = 0.1
+FLIPPER_RAMP_S = 0.03
 # Reflected inertia of the gear trains (armature): a flipper's ~300:1 worm drive reflects its motor
-# rotor's ~5e-5 kg m^2 as ~5 kg m^2 at the flipper; a belt's mass and drive shared among its wheels
-# ~0.02 kg m^2 per wheel. Physically there, and it keeps the stiff servos stable at the 10 ms step.
+# rotor's ~5e-5 kg m^2 as ~5 kg m^2 at the flipper; a side's belt drive (~1e-3 kg m^2 rotor through
+# ~150:1 to the sprocket, plus the belt) ~20 kg m^2, shared by the ~20 wheels it moves: 1 kg m^2 each.
+# Physically there, and it matters: MuJoCo's friction is a soft constraint whose stiffness scales with
+# the inertia behind the contact, so a light wheel creeps backwards on a loaded nosing.
 FLIPPER_ARMATURE = 5.0
-WHEEL_ARMATURE = 0.02
+WHEEL_ARMATURE = 1.0
 TIMESTEP_S = 0.01  # 5 steps a 20 Hz tick; contact time constant 0.02 s = 2 steps (MuJoCo's minimum)
 SOLVER_ITERATIONS = 20
 # Contact filtering: robot geoms collide with the world, never with each other.
@@ -118,7 +124,7 @@ def robot_mjcf(profile: PlatformProfile, lay: Layout) -> tuple[str, str]:
         for i, x in enumerate(lay.main_wheels_x_in):
             name = f"w{side}{i}"
             body.append(_wheel(name, (x * IN, y * IN, r), r if i in (0, last) else r - IDLER_SAG_IN * IN))
-            acts.append(_servo(name, WHEEL_KV))
+            acts.append(_servo(name, WHEEL_KV, BELT_RAMP_S))
     # Flippers: hinge at the axle (z = r above the contact line); + raises the tip.
     m_axle = (lay.half_length_in * IN, 0.0, r)
     for which, sign in (("front", 1.0), ("rear", -1.0)):
@@ -127,15 +133,18 @@ def robot_mjcf(profile: PlatformProfile, lay: Layout) -> tuple[str, str]:
         lf = p.flipper_length_in * IN
         body.append(f'<body name="{which}_flipper" pos="{_f(sign * m_axle[0], 0, m_axle[2])}">')
         body.append(
-            f'<joint name="{which}" type="hinge" axis="{axis}" range="{lo} {hi}" limited="true" armature="{FLIPPER_ARMATURE}"/>'
+            f'<joint name="{which}" type="hinge" axis="{axis}" range="{lo} {hi}" limited="true" '
+            f'armature="{FLIPPER_ARMATURE}"/>'
         )
         izz_f = m_flip * lf**2 / 3.0
         body.append(
-            f'<inertial pos="{_f(sign * lf / 2, 0, 0)}" mass="{m_flip:.6g}" diaginertia="{_f(izz_f / 20, izz_f, izz_f)}"/>'
+            f'<inertial pos="{_f(sign * lf / 2, 0, 0)}" mass="{m_flip:.6g}" '
+            f'diaginertia="{_f(izz_f / 20, izz_f, izz_f)}"/>'
         )
         for side, y in (("L", lay.flipper_y_in), ("R", -lay.flipper_y_in)):
             body.append(
-                f'<geom type="capsule" fromto="{_f(0, y * IN, 0, sign * lf, y * IN, 0)}" size="{r * 0.6:.6g}" '
+                f'<geom type="capsule" fromto="{_f(0, y * IN, 0, sign * lf, y * IN, 0)}" '
+                f'size="{r * 0.6:.6g}" '
                 'contype="0" conaffinity="0" rgba="0.15 0.15 0.15 0.5"/>'
             )
             tip = len(lay.flipper_wheels_in) - 1
@@ -144,26 +153,31 @@ def robot_mjcf(profile: PlatformProfile, lay: Layout) -> tuple[str, str]:
                 body.append(
                     _wheel(name, (sign * d * IN, y * IN, 0.0), r if j == tip else r - IDLER_SAG_IN * IN)
                 )
-                acts.append(_servo(name, WHEEL_KV))
+                acts.append(_servo(name, WHEEL_KV, BELT_RAMP_S))
         body.append("</body>")
-        acts.append(_servo(which, FLIPPER_KV))
+        acts.append(_servo(which, FLIPPER_KV, FLIPPER_RAMP_S))
     body.append("</body>")
     return "\n".join(body), "\n".join(acts)
 
 
 def _wheel(name: str, pos: tuple[float, float, float], r: float) -> str:
     return (
-        f'<body name="{name}" pos="{_f(*pos)}"><joint name="{name}" type="hinge" axis="0 1 0" armature="{WHEEL_ARMATURE}"/>'
+        f'<body name="{name}" pos="{_f(*pos)}">'
+        f'<joint name="{name}" type="hinge" axis="0 1 0" armature="{WHEEL_ARMATURE}"/>'
         f'<geom name="{name}" type="sphere" size="{r:.6g}" mass="{WHEEL_MASS_KG}" {_ROBOT} '
         f'friction="{ROBOT_FRICTION}" rgba="0.1 0.1 0.1 1"/></body>'
     )
 
 
-def _servo(joint: str, kv: float) -> str:
-    """A velocity servo, not force-limited: MuJoCo's implicit integrator treats an unclamped servo's
-    damping implicitly (stable at any gain); a clamped one turns explicit and chatters at this step.
-    Motor limits are judged as hazards from the servo force instead (docs/physics_world.md)."""
-    return f'<velocity name="{joint}" joint="{joint}" kv="{kv}"/>'
+def _servo(joint: str, kv: float, ramp_s: float) -> str:
+    """A velocity servo on a first-order ramp of its command (MuJoCo's filter dynamics), not
+    force-limited: MuJoCo's implicit integrator treats an unclamped servo's damping implicitly
+    (stable at any gain); a clamped one turns explicit and chatters at this step. Motor limits are
+    judged as hazards from the servo force instead (docs/physics_world.md)."""
+    return (
+        f'<general name="{joint}" joint="{joint}" dyntype="filter" dynprm="{ramp_s}" gaintype="fixed" '
+        f'gainprm="{kv}" biastype="affine" biasprm="0 0 {-kv}"/>'
+    )
 
 
 def world_mjcf(profile: PlatformProfile, flight: Flight) -> str:

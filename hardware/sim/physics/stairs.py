@@ -2,10 +2,11 @@
 
 Geometry in the stair frame of ``ipd.core.stair_geometry`` (x along the flight axis from riser 1's
 face, z up from the floor, y across the flight, left positive), inches here, metres in the MJCF.
-Each step k (1..N) is a column of solid under its tread, the tread's front slab (``tread_thickness_in``
-thick) overhanging riser k's face by ``overhang_in``, and, if ``nosing_radius_in`` > 0, the slab's
-leading edge rounded by a cylinder of that radius. The N-th tread is the landing, ``landing_depth_in``
-deep, with a wall at its back. The sides are walls or open (a drop to the floor).
+Each step k (1..N) is its riser board (1 in thick, from the tread below up to its own), the
+tread's slab (``TREAD_THICKNESS_IN`` thick) overhanging riser k's face by ``overhang_in`` and, if
+``nosing_radius_in`` > 0, its leading edge rounded by a cylinder of that radius. The N-th tread is
+the landing, ``landing_depth_in`` deep, with a wall at its back. The sides are walls or open
+(a drop to the floor).
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ IN = 0.0254  # metres per inch: MuJoCo works in SI
 MAX_OVERHANG_IN = 1.25
 MAX_NOSING_RADIUS_IN = 9 / 16
 TREAD_THICKNESS_IN = 1.0  # a tread slab's nosing thickness (typical timber/concrete nosing)
+RISER_THICKNESS_IN = 1.0  # the riser board
 WALL_HEIGHT_IN = 36.0  # a side wall's height above the treads (a handrail wall)
 # Effective traction coefficient of the Andros' cleated urethane belts on a tread and its nosing
 # (engineering figures; cleats hook over an edge, so above rubber-on-concrete's sliding 0.6-0.8):
@@ -115,7 +117,9 @@ class Flight:
             x = self.riser_x_in(k)
             x_end = x + p.run_in if k < p.steps else self.end_x_in
             top = k * p.rise_in
-            box(f"riser{k}", x, x_end, 0.0, top - t)
+            # The riser face as a slab 1 in deep: a solid column under each tread would put every
+            # wheel above the flight inside some geom's bounding box (a narrow-phase test each step).
+            box(f"riser{k}", x, x + RISER_THICKNESS_IN, (k - 1) * p.rise_in - (t if k > 1 else 0.0), top - t)
             box(f"tread{k}", x - o.overhang_in + rn, x_end, top - t, top)
             if rn > 0.0:
                 xn = x - o.overhang_in

@@ -40,7 +40,7 @@ SETTLE_S = 1.0  # the robot is dropped 0.1 in above its start surface and settle
 
 # Hazard thresholds (docs/physics_world.md says why each).
 FALL_DROP_IN = 2.0  # issue 13: a drop of more than 2 in with no contact
-TIP_DWELL_S = 0.5  # centre of mass outside the support polygon this long: tipping, not a nose drop
+TIP_DWELL_S = 0.25  # centre of mass beside the support polygon this long: rolling over, not a bounce
 STRIKE_NORMAL_MAX_Z = math.sin(math.radians(20.0))  # a contact normal within 20 deg of horizontal
 STRIKE_FORCE_FRACTION = 0.5  # ... pressing with more than half the robot's weight: butting a face
 STALL_SPEED_FRACTION = 0.25  # "not moving": under a quarter of the commanded rate
@@ -57,41 +57,6 @@ def _wrap180(a: float) -> float:
     if a <= 0.0:
         a += 360.0
     return a - 180.0
-
-
-def _cross(o, a, b) -> float:
-    return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-
-
-def convex_hull(points: Sequence[tuple[float, float]]) -> list[tuple[float, float]]:
-    """Andrew's monotone chain, counter-clockwise, collinear points dropped."""
-    pts = sorted(set(points))
-    if len(pts) <= 2:
-        return pts
-    lower: list[tuple[float, float]] = []
-    for p in pts:
-        while len(lower) >= 2 and _cross(lower[-2], lower[-1], p) <= 0.0:
-            lower.pop()
-        lower.append(p)
-    upper: list[tuple[float, float]] = []
-    for p in reversed(pts):
-        while len(upper) >= 2 and _cross(upper[-2], upper[-1], p) <= 0.0:
-            upper.pop()
-        upper.append(p)
-    return lower[:-1] + upper[:-1]
-
-
-def inside_hull(hull: Sequence[tuple[float, float]], q: tuple[float, float], margin: float = 0.0) -> bool:
-    """``q`` inside the counter-clockwise hull or within ``margin`` of it (a degenerate hull -- one
-    point or a line -- has no inside, so only the margin counts)."""
-    if len(hull) < 3:
-        return any(math.dist(h, q) <= margin for h in hull) if margin > 0.0 else False
-    for i in range(len(hull)):
-        a, b = hull[i], hull[(i + 1) % len(hull)]
-        ex, ey = b[0] - a[0], b[1] - a[1]
-        if (ex * (q[1] - a[1]) - ey * (q[0] - a[0])) / math.hypot(ex, ey) < -margin:
-            return False
-    return True
 
 
 class PhysicsRobot:
@@ -544,7 +509,7 @@ class PhysicsRobot:
         roll_lim = math.atan2(p.track_gauge_in / 2.0, p.com_height_in)
         pitch_lim = math.atan2(p.chassis_length_in / 2.0 + p.flipper_length_in, p.com_height_in)
         com = d.subtree_com[self._chassis]
-        outside = bool(support) and not inside_hull(convex_hull(support), (float(com[0]), float(com[1])))
+        outside = bool(support) and self._com_outside_sideways(support, com)
         if outside:
             if self._outside_since is None:
                 self._outside_since = t
@@ -557,7 +522,7 @@ class PhysicsRobot:
                 f"roll {math.degrees(roll):+.0f} deg, pitch {math.degrees(pitch):+.0f} deg past the static "
                 f"limits ({math.degrees(roll_lim):.0f} / {math.degrees(pitch_lim):.0f} deg)"
                 if over
-                else f"centre of mass outside the support polygon for {TIP_DWELL_S} s"
+                else f"centre of mass beside the support polygon for {TIP_DWELL_S} s"
             )
             self._hazard("tip_over", t, why)
         self._tipped = over or dwelt
@@ -590,7 +555,8 @@ class PhysicsRobot:
                 self._hazard(
                     "flipper_stall",
                     t,
-                    f"{which} flipper needed {abs(float(d.actuator_force[act])):.0f} N m for {STALL_DWELL_S} s at "
+                    f"{which} flipper needed {abs(float(d.actuator_force[act])):.0f} N m "
+                    f"for {STALL_DWELL_S} s at "
                     f"{math.degrees(q):+.0f} deg (motor limit {p.flipper_torque_limit_nm:.0f} N m)",
                 )
         # Track slip over the last second of straight driving.
@@ -617,6 +583,21 @@ class PhysicsRobot:
                 )
             elif slip < SLIP_THRESHOLD / 2:
                 self._slipping = False
+
+    def _com_outside_sideways(self, support: list[tuple[float, float]], com: np.ndarray) -> bool:
+        """The centre of mass outside the support polygon across the robot: its horizontal offset
+        along the chassis's lateral axis beyond every contact's. (Along the robot it leaves the
+        polygon by design -- the nose goes over an apex or a landing edge and the flippers catch it;
+        that is the protocols' business and a drop without contact is a fall.)"""
+        _, r = self._chassis_frame()
+        lat = np.array([r[0, 1], r[1, 1]])
+        n = float(np.hypot(lat[0], lat[1]))
+        if n < 1e-6:  # on its side: the roll limit has it
+            return False
+        lat /= n
+        ys = [lat[0] * x + lat[1] * y for x, y in support]
+        yc = lat[0] * float(com[0]) + lat[1] * float(com[1])
+        return not (min(ys) <= yc <= max(ys))
 
     # --- sensors --------------------------------------------------------------------------------------
     def _dropped(self, device: str, t: float) -> bool:

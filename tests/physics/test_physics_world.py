@@ -1,0 +1,204 @@
+"""World B (issue 13): the Andros on a flight in MuJoCo, behind the same ``Hardware`` interface.
+
+Behaviour only: the robot stands, drives, climbs and descends under the scripted harness of the
+kinematic world, its sensors read like the hardware, and each hazard fires in a case built for it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import mujoco
+import pytest
+
+from ipd.core.calibration import gp2d12_distance_in
+from ipd.core.frames import STOP, ActuatorCommand
+from ipd.core.profile import ANDROS
+from ipd.core.stair_geometry import StairParams
+from ipd.hardware.base import Hardware
+from ipd.hardware.sim import SimNoise, make_world
+from ipd.hardware.sim.physics import PhysicsRobot, StairOptions
+from ipd.hardware.sim.physics.model import layout
+from ipd.hardware.sim.physics.stairs import IN, Flight
+from ipd.hardware.sim.scripted import ScriptedClimber, run
+
+FLIGHT = StairParams(7.0, 11.0, 3, heading_deg=90.0)
+
+
+def drive(robot: PhysicsRobot, cmd: ActuatorCommand, t0: float, t1: float) -> float:
+    """Tick the robot at 20 Hz from ``t0`` to ``t1`` writing ``cmd``; returns ``t1``."""
+    k0, k1 = round(t0 * 20), round(t1 * 20)
+    for k in range(k0, k1 + 1):
+        robot.read(k / 20)
+        robot.write(cmd, k / 20)
+    return t1
+
+
+def kinds(robot: PhysicsRobot) -> set[str]:
+    return {h.kind for h in robot.hazards}
+
+
+def test_it_is_hardware_and_make_world_builds_both_worlds():
+    robot = make_world("physics", FLIGHT, "ascend", seed=1)
+    assert isinstance(robot, PhysicsRobot)
+    assert isinstance(robot, Hardware)
+    assert type(make_world("kinematic", FLIGHT, "ascend")).__name__ == "SimulatedRobot"
+    with pytest.raises(ValueError, match="world must be one of"):
+        make_world("cartoon", FLIGHT, "ascend")
+
+
+def test_the_model_comes_from_the_profile():
+    """No second copy of the numbers: a shorter robot gets a shorter wheel row and a lighter one less mass."""
+    short = dataclasses.replace(ANDROS, chassis_length_in=30.0, mass_lb=400.0)
+    a, b = PhysicsRobot(FLIGHT, "ascend"), PhysicsRobot(FLIGHT, "ascend", profile=short)
+    assert layout(short).half_length_in == 15.0
+    assert max(layout(short).main_wheels_x_in) == pytest.approx(15.0)
+    lb = 0.45359237
+    assert sum(a.m.body_mass) == pytest.approx(ANDROS.mass_lb * lb, rel=1e-5)
+    assert sum(b.m.body_mass) == pytest.approx(400.0 * lb, rel=1e-5)
+    front = mujoco.mj_name2id(a.m, mujoco.mjtObj.mjOBJ_JOINT, "front")
+    assert math.degrees(a.m.jnt_range[front][0]) == pytest.approx(ANDROS.flipper_min_deg)
+    assert math.degrees(a.m.jnt_range[front][1]) == pytest.approx(ANDROS.flipper_max_deg)
+
+
+def test_it_stands_still_level_and_its_sensors_read_like_the_hardware():
+    robot = PhysicsRobot(FLIGHT, "ascend", seed=3)
+    x0 = robot.truth.x_in
+    drive(robot, STOP, 0.0, 2.0)
+    frame, truth = robot.read(2.05), robot.truth
+    assert abs(truth.x_in - x0) < 0.1
+    assert abs(truth.pitch_deg) < 0.5 and abs(truth.skew_deg) < 0.5
+    assert truth.hazards == ()
+    assert truth.on_floor and not truth.on_landing and truth.nosings_passed == 0
+    # The GP2D12s see the floor ir_height_in below them, through the TLC545 counts.
+    for adc, inches in ((frame.ir_front_adc, frame.ir_front_in), (frame.ir_rear_adc, frame.ir_rear_in)):
+        assert 150 <= adc <= 255
+        assert inches == pytest.approx(gp2d12_distance_in(adc, ANDROS.gp2d12))
+        assert inches == pytest.approx(ANDROS.ir_height_in, abs=0.6)
+    assert frame.track_front_deg == pytest.approx(0.0, abs=1.5)
+    assert frame.track_rear_deg == pytest.approx(0.0, abs=1.5)
+    assert frame.heading_deg == pytest.approx(90.0, abs=3.0)
+    assert frame.pitch_deg == pytest.approx(0.0, abs=1.0)
+    assert frame.ir_fresh and frame.dwt_fresh and frame.compass_fresh
+
+
+def test_a_command_acts_through_the_link_late_and_the_dwt_follows_the_flipper():
+    robot = PhysicsRobot(FLIGHT, "ascend", seed=1, noise=SimNoise.none())
+    x0 = robot.truth.x_in
+    drive(robot, ActuatorCommand(100.0, 0.0, 100.0, 0.0), 0.0, 0.15)
+    assert abs(robot.truth.x_in - x0) < 0.05  # sampled at t = 0, acting from t = 0.2
+    drive(robot, ActuatorCommand(100.0, 0.0, 100.0, 0.0), 0.2, 1.2)
+    moved = robot.truth.x_in - x0
+    assert 4.0 < moved < 9.0  # ~1 s at up to 8 in/s
+    frame = robot.read(1.25)
+    assert frame.track_front_deg == pytest.approx(robot.truth.front_flipper_deg, abs=1.0)
+    assert 12.0 < robot.truth.front_flipper_deg < 22.0  # ~1 s at 20 deg/s
+
+
+def test_the_tcm2_tilt_errs_while_the_chassis_accelerates():
+    robot = PhysicsRobot(FLIGHT, "ascend", seed=1, noise=SimNoise.none(), start_offset_in=48.0)
+    drive(robot, STOP, 0.0, 0.5)
+    worst = 0.0
+    for k in range(11, 30):  # full speed from standstill, acting at 0.6 s
+        t = k / 20
+        frame = robot.read(t)
+        robot.write(ActuatorCommand(100.0, 0.0, 0.0, 0.0), t)
+        worst = max(worst, abs(frame.pitch_deg - robot.truth.pitch_deg))
+    assert worst > 1.0  # the fluid inclinometer reads the specific force, not gravity alone
+    drive(robot, STOP, 1.5, 4.0)
+    frame = robot.read(4.05)
+    assert frame.pitch_deg == pytest.approx(robot.truth.pitch_deg, abs=0.3)
+
+
+def test_skid_steer_turns_the_heading_clockwise_for_positive_rotation():
+    robot = PhysicsRobot(FLIGHT, "ascend", seed=1, noise=SimNoise.none(), start_offset_in=48.0)
+    drive(robot, ActuatorCommand(0.0, 100.0, 0.0, 0.0), 0.0, 2.0)
+    assert 5.0 < robot.truth.skew_deg < 60.0
+
+
+@pytest.mark.slow
+def test_it_descends_a_flight_under_the_scripted_drive():
+    robot = PhysicsRobot(FLIGHT, "descend", seed=2)
+    climber = ScriptedClimber(robot)
+    run(robot, climber, 60.0, until=lambda tr: climber.phase == "done", record=False)
+    truth = robot.truth
+    assert climber.phase == "done"
+    assert truth.nosings_passed == 3 and truth.on_floor and truth.left_stairs
+    assert not kinds(robot) & {"fall", "tip_over"}
+
+
+@pytest.mark.slow
+def test_it_climbs_a_flight_under_the_scripted_drive():
+    robot = PhysicsRobot(FLIGHT, "ascend", seed=2)
+    climber = ScriptedClimber(robot, catch_deg=-45.0)
+    ticks = run(robot, climber, 60.0, until=lambda tr: climber.phase == "done", record=True)
+    truth = robot.truth
+    assert climber.phase == "done"
+    assert truth.nosings_passed == 3 and truth.on_landing and truth.left_stairs
+    assert max(t.truth.pitch_deg for t in ticks) == pytest.approx(FLIGHT.pitch_deg, abs=5.0)  # the stair line
+    # The front beam's foot crossed each nosing, and its counts swung as it did.
+    assert max(t.truth.ir_nosings_passed for t in ticks) == 3
+    counts = [t.frame.ir_front_adc for t in ticks]
+    assert max(counts) - min(counts) > 60
+    assert not kinds(robot) & {"fall", "tip_over"}
+
+
+def test_flippers_in_line_butt_riser_one_and_the_tracks_slip():
+    robot = PhysicsRobot(FLIGHT, "ascend", seed=1, start_offset_in=20.0)
+    drive(robot, ActuatorCommand(60.0, 0.0, 0.0, 0.0), 0.0, 6.0)
+    found = kinds(robot)
+    assert "riser_strike" in found
+    assert "track_slip" in found
+    strike = next(h for h in robot.hazards if h.kind == "riser_strike")
+    assert "front flipper" in strike.detail and "riser1" in strike.detail
+
+
+def test_a_drop_without_contact_is_a_fall():
+    robot = PhysicsRobot(FLIGHT, "ascend", seed=1, start_offset_in=48.0)
+    drive(robot, STOP, 0.0, 0.5)
+    assert "fall" not in kinds(robot)
+    robot.d.qpos[2] += 10.0 * IN  # lifted 10 in: it drops through the air
+    mujoco.mj_forward(robot.m, robot.d)
+    drive(robot, STOP, 0.55, 1.5)
+    assert "fall" in kinds(robot)
+
+
+def test_rolled_past_the_static_limit_is_a_tip_over():
+    robot = PhysicsRobot(FLIGHT, "ascend", seed=1, start_offset_in=48.0)
+    drive(robot, STOP, 0.0, 0.5)
+    assert "tip_over" not in kinds(robot)
+    a = math.radians(70.0)  # on its side
+    q = robot.d.qpos[3:7].copy()
+    out = q.copy()
+    mujoco.mju_mulQuat(out, q, [math.cos(a / 2), math.sin(a / 2), 0.0, 0.0])
+    robot.d.qpos[3:7] = out
+    robot.d.qpos[2] += 12.0 * IN
+    mujoco.mj_forward(robot.m, robot.d)
+    drive(robot, STOP, 0.55, 2.0)
+    assert "tip_over" in kinds(robot)
+
+
+def test_a_weak_flipper_motor_stalls_lifting_the_robot_and_a_stop_is_a_stop_fault():
+    weak = dataclasses.replace(ANDROS, flipper_torque_limit_nm=150.0)
+    robot = PhysicsRobot(FLIGHT, "ascend", profile=weak, seed=1, start_offset_in=48.0)
+    drive(robot, ActuatorCommand(0.0, 0.0, -100.0, 0.0), 0.0, 3.0)  # front tips pushed into the floor
+    assert "flipper_stall" in kinds(robot)
+    robot = PhysicsRobot(FLIGHT, "ascend", seed=1, start_offset_in=48.0, start_front_flipper_deg=80.0)
+    drive(robot, ActuatorCommand(0.0, 0.0, 100.0, 0.0), 0.0, 1.5)
+    assert "flipper_stop_fault" in kinds(robot)
+    assert robot.truth.front_flipper_deg == pytest.approx(ANDROS.flipper_max_deg, abs=1.5)
+
+
+def test_the_flight_has_overhang_rounded_nosings_and_open_sides():
+    plain = Flight(FLIGHT, StairOptions())
+    real = Flight(FLIGHT, StairOptions(overhang_in=1.25, nosing_radius_in=0.5, left="open"))
+    assert real.nosing_x_in(2) == pytest.approx(plain.nosing_x_in(2) - 1.25)
+    names = {g[0] for g in real.geoms()}
+    assert {"nosing1", "nosing3", "wall_right"} <= names and "wall_left" not in names
+    assert not any(n.startswith("nosing") for n, *_ in plain.geoms())
+    robot = PhysicsRobot(StairParams(7.25, 10.5, 3), "ascend", options=StairOptions(overhang_in=1.0))
+    assert robot.stair.landing_x_in == pytest.approx(2 * 10.5 - 1.0)  # fractional rise and run
+    for bad in (dict(overhang_in=2.0), dict(nosing_radius_in=1.0), dict(friction=0.0), dict(left="cliff")):
+        with pytest.raises(ValueError):
+            StairOptions(**bad)
