@@ -44,6 +44,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--controller", choices=("thesis", "predictive"), default="predictive")
     parser.add_argument("--counter", choices=("estimator", "rules"), default="rules", help="stair counter")
     parser.add_argument(
+        "--world", choices=("kinematic", "physics"), default="kinematic",
+        help="the kinematic world or world B on MuJoCo (docs/physics_world.md)",
+    )  # fmt: skip
+    parser.add_argument(
         "--connect-timeout",
         type=float,
         default=10.0,
@@ -142,7 +146,7 @@ def run(args: argparse.Namespace) -> int:
     os.makedirs(args.out, exist_ok=True)
     runs_path = os.path.join(args.out, "runs.jsonl")
     scenarios = [
-        campaign.draw_scenario(args.seed, i, args.slip_rate, args.controller, args.counter)
+        campaign.draw_scenario(args.seed, i, args.slip_rate, args.controller, args.counter, args.world)
         for i in range(args.runs)
     ]
     t0 = time.monotonic()
@@ -163,6 +167,7 @@ def run(args: argparse.Namespace) -> int:
         "slip_rate": args.slip_rate,
         "controller": args.controller,
         "counter": args.counter,
+        "world": args.world,
         "executor": args.executor,
         "workers": args.workers if args.executor == "local" else None,
         "ranges": {
@@ -174,6 +179,16 @@ def run(args: argparse.Namespace) -> int:
             "start_offset_in": campaign.START_OFFSET_IN,
             "yaw_slip_deg": campaign.YAW_SLIP_DEG,
             "back_slip_steps": campaign.BACK_SLIP_STEPS,
+            **(
+                {
+                    "overhang_in": campaign.OVERHANG_IN,
+                    "rounded_nosing_rate": campaign.ROUNDED_NOSING_RATE,
+                    "nosing_radius_in": campaign.NOSING_RADIUS_IN,
+                    "friction": campaign.FRICTION,
+                }
+                if args.world == "physics"
+                else {}
+            ),
         },
     }
     summary = campaign.summarize(records, config)

@@ -40,6 +40,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--seed", type=int, default=0, help="seed of the simulated sensors")
     p.add_argument(
+        "--world", choices=("kinematic", "physics"), default="kinematic",
+        help="the simulated world: kinematic, or world B on MuJoCo (docs/physics_world.md)",
+    )  # fmt: skip
+    p.add_argument(
         "--record", metavar="FILE", help="write a trace of every tick (JSON lines, docs/trace_format.md)"
     )
     p.add_argument("--trace-max-bytes", type=int, default=None, help="rotate the trace at this size")
@@ -150,15 +154,21 @@ def run(args: argparse.Namespace) -> int:
     profile = config.profile if config else ANDROS
 
     if config is None:
-        from ipd.hardware.sim import SimulatedRobot
+        from ipd.hardware.sim import make_world
 
         params = parse_stairs(args.stairs)
         direction = "ascend" if args.start == "bottom" else "descend"
-        hardware: Any = SimulatedRobot(
-            params, direction, profile, seed=args.seed, disturbances=_dropouts(args.dropout)
+        hardware: Any = make_world(
+            args.world,
+            params,
+            direction,
+            profile=profile,
+            seed=args.seed,
+            disturbances=_dropouts(args.dropout),
         )
         world: dict[str, Any] = {
             "hardware": "sim",
+            "world": args.world,
             "stairs": {"rise_in": params.rise_in, "run_in": params.run_in, "steps": params.steps},
             "stair_heading_deg": params.heading_deg,
             "start": args.start,
@@ -166,8 +176,8 @@ def run(args: argparse.Namespace) -> int:
             "dropouts": args.dropout,
         }
     else:
-        if args.dropout or args.speed != 1.0:
-            raise UsageError("--dropout and --speed apply to the simulated world only")
+        if args.dropout or args.speed != 1.0 or args.world != "kinematic":
+            raise UsageError("--dropout, --speed and --world apply to the simulated world only")
         hardware = _real_hardware(config)
         assert config.serial is not None
         world = {

@@ -42,6 +42,45 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--foxglove", metavar="HOST:PORT", help="watch it live in Foxglove, in real time (docs/foxglove.md)"
     )
+    add_world_arguments(parser)
+    parser.add_argument(
+        "--video", metavar="FILE.gif|FILE.mp4", help="write a side-view animation of the true pose"
+    )
+
+
+def add_world_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--world`` and the physics world's flight options (docs/physics_world.md)."""
+    parser.add_argument("--world", choices=("kinematic", "physics"), default="kinematic")
+    parser.add_argument("--overhang", type=float, default=0.0, help="physics: nosing overhang, in (0-1.25)")
+    parser.add_argument(
+        "--nosing-radius", type=float, default=0.0, help="physics: nosing radius, in (0-0.5625)"
+    )
+    parser.add_argument("--friction", type=float, default=None, help="physics: tread traction coefficient")
+    parser.add_argument(
+        "--open-side", choices=("left", "right", "both"), default=None, help="physics: no wall"
+    )
+
+
+def stair_options(args: argparse.Namespace):
+    """The physics world's ``StairOptions`` from the flags (None for the kinematic world); a bad
+    value is a usage error."""
+    if args.world != "physics":
+        if args.overhang or args.nosing_radius or args.friction is not None or args.open_side:
+            raise UsageError("--overhang, --nosing-radius, --friction and --open-side need --world physics")
+        return None
+    from ipd.hardware.sim.physics import StairOptions
+
+    kw: dict = {"overhang_in": args.overhang, "nosing_radius_in": args.nosing_radius}
+    if args.friction is not None:
+        kw["friction"] = args.friction
+    if args.open_side in ("left", "both"):
+        kw["left"] = "open"
+    if args.open_side in ("right", "both"):
+        kw["right"] = "open"
+    try:
+        return StairOptions(**kw)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
 
 
 def parse_slip(spec: str):
@@ -63,15 +102,32 @@ def run(args: argparse.Namespace) -> int:
     except InvalidStairs as exc:
         raise UsageError(str(exc)) from None
     disturbances = [parse_slip(s) for s in args.slip]
+    options = stair_options(args)
+    if args.video and not args.video.endswith((".gif", ".mp4")):
+        raise UsageError(f"--video {args.video}: expected a .gif or .mp4 file")
     simulate = run_behavior
+    extra: dict = {"world": args.world, "stair_options": options}
+    recorder = None
     if args.record:  # through the Controller, in the service's trace format (ipd.service.recording)
         from ipd.cli.replay import sim_recorder
 
+        if args.video:
+            raise UsageError("--video and --record: one at a time")
         simulate = sim_recorder(args.record)
     if args.foxglove:  # the same recorded climb, ticked in real time with the live Foxglove channels
         from ipd.cli.export import foxglove_simulator
 
+        if args.world != "kinematic":
+            raise UsageError("--foxglove runs the kinematic world only")
         simulate = foxglove_simulator(args.foxglove, args.record)
+        extra = {}
+    if args.video:
+        if args.foxglove:
+            raise UsageError("--video and --foxglove: one at a time")
+        from ipd.observe.side_view import SideViewRecorder
+
+        recorder = SideViewRecorder()
+        extra["observer"] = recorder
     from dataclasses import replace
 
     from ipd.core.profile import ANDROS
@@ -87,7 +143,16 @@ def run(args: argparse.Namespace) -> int:
         start_heading_deg=args.start_heading,
         start_offset_in=args.start_offset,
         max_time_s=args.max_time,
+        **extra,
     )
+    if recorder is not None:
+        from ipd.observe.side_view import write_animation
+
+        title = f"{args.direction} {args.steps} x {args.rise}/{args.run} in, {args.world} world"
+        try:
+            write_animation(recorder, args.video, title=title)
+        except (OSError, ValueError) as exc:
+            raise UsageError(f"--video {args.video}: {exc}") from None
     if args.json:
         print(json.dumps(summary))
     else:

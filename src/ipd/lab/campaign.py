@@ -31,6 +31,13 @@ YAW_SLIP_DEG = (3.0, 15.0)  # a heading kick the skew guard must correct (thesis
 BACK_SLIP_STEPS = (1, 2)  # whole steps slid down the flight, inclusive
 DEFAULT_SLIP_RATE = 0.25
 """Per run, the chance of one yaw slip and, independently, of one slide down the flight."""
+# World B's flight (issue 13, docs/physics_world.md), drawn after everything above so a run seed gives
+# the same base scenario in both worlds: overhang 0-1.25 in (IBC 1011.5.5), a rounded nosing on half
+# the flights (radius up to IBC's 9/16 in), the belts' traction coefficient on the treads.
+OVERHANG_IN = (0.0, 1.25)
+ROUNDED_NOSING_RATE = 0.5
+NOSING_RADIUS_IN = (0.125, 0.5625)
+FRICTION = (0.6, 1.2)  # ipd.hardware.sim.physics.FRICTION_RANGE: wet stone .. carpet
 
 
 def run_seed(campaign_seed: int, index: int) -> int:
@@ -54,9 +61,23 @@ class Scenario:
     slips: tuple[str, ...]  # ``ipd sim --slip`` specs
     controller: str = "predictive"
     counter: str = "rules"  # the stair counter (docs/stair_counter.md): "rules" or "estimator"
+    world: str = "kinematic"
+    overhang_in: float = 0.0  # the physics world's flight; the kinematic world has none of these
+    nosing_radius_in: float = 0.0
+    friction: float = 1.0
 
     def params(self) -> StairParams:
         return StairParams(self.rise_in, self.run_in, self.steps, self.heading_deg)
+
+    def stair_options(self) -> Any:
+        """The physics world's ``StairOptions`` (None in the kinematic world)."""
+        if self.world != "physics":
+            return None
+        from ipd.hardware.sim.physics import StairOptions
+
+        return StairOptions(
+            overhang_in=self.overhang_in, nosing_radius_in=self.nosing_radius_in, friction=self.friction
+        )
 
     def disturbances(self) -> list[Any]:
         from ipd.hardware.sim.noise import parse_disturbance
@@ -77,6 +98,9 @@ class Scenario:
             argv += ["--controller", self.controller]
         if self.counter != "rules":
             argv += ["--counter", self.counter]
+        if self.world != "kinematic":
+            argv += ["--world", self.world, "--overhang", repr(self.overhang_in)]
+            argv += ["--nosing-radius", repr(self.nosing_radius_in), "--friction", repr(self.friction)]
         return shlex.join([*argv, "--json"])
 
 
@@ -86,6 +110,7 @@ def draw_scenario(
     slip_rate: float = DEFAULT_SLIP_RATE,
     controller: str = "predictive",
     counter: str = "rules",
+    world: str = "kinematic",
 ) -> Scenario:
     """Run ``index``'s scenario, drawn from its run seed alone (the draw order is part of the format)."""
     seed = run_seed(campaign_seed, index)
@@ -107,20 +132,13 @@ def draw_scenario(
         slips.append(f"yaw:{at}:{deg}")
     if back_u < slip_rate and steps >= 2:
         slips.append(_back_slip(direction, steps, float(back_n), float(back_at)))
+    overhang = round(float(rng.uniform(*OVERHANG_IN)), 2)
+    rounded, radius = rng.random() < ROUNDED_NOSING_RATE, round(float(rng.uniform(*NOSING_RADIUS_IN)), 3)
+    friction = round(float(rng.uniform(*FRICTION)), 2)
     return Scenario(
-        index,
-        seed,
-        direction,
-        rise,
-        run,
-        steps,
-        heading,
-        offset,
-        start_heading,
-        tuple(slips),
-        controller,
-        counter,
-    )
+        index, seed, direction, rise, run, steps, heading, offset, start_heading, tuple(slips), controller,
+        counter, world, overhang, radius if rounded else 0.0, friction,
+    )  # fmt: skip
 
 
 def _back_slip(direction: str, steps: int, u_n: float, u_at: float) -> str:
@@ -185,6 +203,8 @@ def run_one(scenario: Scenario) -> dict[str, Any]:
             disturbances=scenario.disturbances(),
             start_offset_in=scenario.start_offset_in,
             start_heading_deg=scenario.start_heading_deg,
+            world=scenario.world,
+            stair_options=scenario.stair_options(),
         )
     except Exception as exc:  # a bug in a run must not end the campaign
         summary = {"result": "ERROR", "reason": f"{type(exc).__name__}: {exc}", "steps": scenario.steps}

@@ -118,10 +118,12 @@ def run_recorded(
     start_offset_in: float | None = None,
     start_heading_deg: float | None = None,
     max_time_s: float | None = None,
+    world: str = "kinematic",
+    stair_options: Any = None,
 ) -> dict[str, Any]:
     """Run ``direction`` on ``params`` through the Controller, writing a trace to ``path`` (None: no
     file); return a summary with the keys of :func:`ipd.service.simulate.run_behavior` plus ``trace``."""
-    from ipd.hardware.sim import SimulatedRobot
+    from ipd.hardware.sim import make_world
     from ipd.service.simulate import failure_reason
 
     message = set_behavior_message(direction, params)
@@ -132,10 +134,11 @@ def run_recorded(
         robot_kw["start_heading_deg"] = start_heading_deg
     if noise is not None:
         robot_kw["noise"] = noise
-    robot = SimulatedRobot(params, direction, **robot_kw)  # type: ignore[arg-type]
+    robot = make_world(world, params, direction, options=stair_options, **robot_kw)
     ctrl = Controller(profile, halt_controller=controller)
     world = {
         "hardware": "sim",
+        "world": world,
         "source": "ipd sim --record",
         "behaviour": direction,
         "stairs": {"rise_in": params.rise_in, "run_in": params.run_in, "steps": params.steps},
@@ -176,6 +179,7 @@ def run_recorded(
     )
     return {
         "direction": direction,
+        "world": world,
         "controller": controller,
         "seed": seed,
         "result": "SUCCESS" if ok else "FAILURE",

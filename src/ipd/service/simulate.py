@@ -57,10 +57,14 @@ def run_behavior(
     max_time_s: float | None = None,
     observer: Observer | None = None,
     namespace: str = "sim",
+    world: str = "kinematic",
+    stair_options: Any = None,
 ) -> dict[str, Any]:
-    """Run ``direction`` ("ascend" / "descend") on the flight ``params``; return the summary dict."""
+    """Run ``direction`` ("ascend" / "descend") on the flight ``params`` in ``world`` ("kinematic" or
+    "physics", ``ipd.hardware.sim.make_world``; ``stair_options`` shape the physics world's flight);
+    return the summary dict."""
     from ipd.core.perception import Perception
-    from ipd.hardware.sim import SimulatedRobot
+    from ipd.hardware.sim import make_world
     from ipd.trees.builders import tree_for
     from ipd.trees.runner import BehaviorRunner
 
@@ -71,7 +75,7 @@ def run_behavior(
         robot_kw["start_heading_deg"] = start_heading_deg
     if noise is not None:
         robot_kw["noise"] = noise
-    robot = SimulatedRobot(params, direction, **robot_kw)
+    robot = make_world(world, params, direction, options=stair_options, **robot_kw)
     perception = Perception(profile)  # the profile's counter (docs/stair_counter.md)
     perception.reset(direction, params)
     runner = BehaviorRunner(tree_for(direction, params, profile, controller), profile, namespace)
@@ -107,6 +111,7 @@ def run_behavior(
     ok = runner.status is Status.SUCCESS and not timed_out
     return {
         "direction": direction,
+        "world": world,
         "controller": controller,
         "seed": seed,
         "result": "SUCCESS" if ok else "FAILURE",
