@@ -55,10 +55,15 @@ FLIPPER_RAMP_S = 0.03
 FLIPPER_ARMATURE = 5.0
 WHEEL_ARMATURE = 1.0
 TIMESTEP_S = 0.01  # 5 steps a 20 Hz tick; contact time constant 0.02 s = 2 steps (MuJoCo's minimum)
-SOLVER_ITERATIONS = 20
-# Contact filtering: robot geoms collide with the world, never with each other.
-_ROBOT = 'contype="2" conaffinity="1"'
-_WORLD = 'contype="1" conaffinity="2"'
+SOLVER_ITERATIONS = 8  # Newton converges in 1-3 here
+# Contact filtering (MuJoCo collides a pair when contype & conaffinity matches either way): robot
+# geoms collide with the stairs, never with each other; only the end rollers and the belly with the
+# flat floor, which can never press a belt between its rollers (an idler-floor pair is a narrow-phase
+# test every step for nothing).
+_ROBOT = 'contype="2" conaffinity="0"'
+_ROBOT_FLOOR = 'contype="6" conaffinity="0"'
+_WORLD = 'contype="0" conaffinity="2"'
+_FLOOR = 'contype="0" conaffinity="4"'
 
 
 @dataclass(frozen=True, slots=True)
@@ -111,7 +116,7 @@ def robot_mjcf(profile: PlatformProfile, lay: Layout) -> tuple[str, str]:
         '<freejoint name="root"/>',
         f'<inertial pos="{_f(*com)}" mass="{m_chassis:.6g}" diaginertia="{_f(ixx, iyy, izz)}"/>',
         f'<geom name="belly" type="box" pos="{_f(0, 0, belly_z)}" size="{_f(lx / 2, wy / 2, hz / 2)}" '
-        f'{_ROBOT} friction="{ROBOT_FRICTION}" rgba="0.35 0.4 0.3 1"/>',
+        f'{_ROBOT_FLOOR} friction="{ROBOT_FRICTION}" rgba="0.35 0.4 0.3 1"/>',
         f'<site name="com" pos="{_f(*com)}" size="0.01"/>',
     ]
     for name, u in (("ir_front", p.ir_front_x_in), ("ir_rear", p.ir_rear_x_in)):
@@ -123,7 +128,8 @@ def robot_mjcf(profile: PlatformProfile, lay: Layout) -> tuple[str, str]:
         last = len(lay.main_wheels_x_in) - 1
         for i, x in enumerate(lay.main_wheels_x_in):
             name = f"w{side}{i}"
-            body.append(_wheel(name, (x * IN, y * IN, r), r if i in (0, last) else r - IDLER_SAG_IN * IN))
+            end = i in (0, last)
+            body.append(_wheel(name, (x * IN, y * IN, r), r if end else r - IDLER_SAG_IN * IN, end))
             acts.append(_servo(name, WHEEL_KV, BELT_RAMP_S))
     # Flippers: hinge at the axle (z = r above the contact line); + raises the tip.
     m_axle = (lay.half_length_in * IN, 0.0, r)
@@ -150,8 +156,9 @@ def robot_mjcf(profile: PlatformProfile, lay: Layout) -> tuple[str, str]:
             tip = len(lay.flipper_wheels_in) - 1
             for j, d in enumerate(lay.flipper_wheels_in):
                 name = f"{which[0]}{side}{j}"
+                end = j == tip
                 body.append(
-                    _wheel(name, (sign * d * IN, y * IN, 0.0), r if j == tip else r - IDLER_SAG_IN * IN)
+                    _wheel(name, (sign * d * IN, y * IN, 0.0), r if end else r - IDLER_SAG_IN * IN, end)
                 )
                 acts.append(_servo(name, WHEEL_KV, BELT_RAMP_S))
         body.append("</body>")
@@ -160,11 +167,12 @@ def robot_mjcf(profile: PlatformProfile, lay: Layout) -> tuple[str, str]:
     return "\n".join(body), "\n".join(acts)
 
 
-def _wheel(name: str, pos: tuple[float, float, float], r: float) -> str:
+def _wheel(name: str, pos: tuple[float, float, float], r: float, floor: bool) -> str:
     return (
         f'<body name="{name}" pos="{_f(*pos)}">'
         f'<joint name="{name}" type="hinge" axis="0 1 0" armature="{WHEEL_ARMATURE}"/>'
-        f'<geom name="{name}" type="sphere" size="{r:.6g}" mass="{WHEEL_MASS_KG}" {_ROBOT} '
+        f'<geom name="{name}" type="sphere" size="{r:.6g}" mass="{WHEEL_MASS_KG}" '
+        f"{_ROBOT_FLOOR if floor else _ROBOT} "
         f'friction="{ROBOT_FRICTION}" rgba="0.1 0.1 0.1 1"/></body>'
     )
 
@@ -194,13 +202,13 @@ def world_mjcf(profile: PlatformProfile, flight: Flight) -> str:
     mu_floor = flight.options.floor_friction
     return f"""<mujoco model="andros_on_stairs">
 <compiler angle="degree" autolimits="true"/>
-<option timestep="{TIMESTEP_S}" integrator="implicitfast" iterations="{SOLVER_ITERATIONS}" ls_iterations="6"
+<option timestep="{TIMESTEP_S}" integrator="implicitfast" iterations="{SOLVER_ITERATIONS}" ls_iterations="4"
         cone="pyramidal" gravity="0 0 -9.81"/>
 <size memory="8M"/>
 <visual><global offwidth="960" offheight="540"/></visual>
 <worldbody>
 <light pos="0 -3 4" dir="0 0.6 -0.8"/>
-<geom name="floor" type="plane" size="0 0 0.1" friction="{mu_floor}" {_WORLD} rgba="0.55 0.55 0.6 1"/>
+<geom name="floor" type="plane" size="0 0 0.1" friction="{mu_floor}" {_FLOOR} rgba="0.55 0.55 0.6 1"/>
 {chr(10).join(stair)}
 {body}
 </worldbody>
