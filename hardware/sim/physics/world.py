@@ -52,6 +52,13 @@ LOST_TRACTION_FACTOR = 0.05  # a LinearSlip: the tread friction drops to 5 % unt
 _NONE4 = (None, None, None, None)
 
 
+_BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
+
+
+class PhysicsUnstable(RuntimeError):
+    """The integrator diverged (MuJoCo's bad-acceleration warning); the world cannot go on."""
+
+
 def _wrap180(a: float) -> float:
     a = math.fmod(a + 180.0, 360.0)
     if a <= 0.0:
@@ -257,6 +264,9 @@ class PhysicsRobot:
         n = target - self._step
         if n > 0:
             mujoco.mj_step(self.m, self.d, nstep=n)
+            if self.d.warning[_BADQACC].number:
+                # MuJoCo reset the state to the model's origin: the run is over, say so.
+                raise PhysicsUnstable(f"MuJoCo reported an unstable simulation at t = {t1:.2f} s")
             self._step = target
             v = self.link.effective.linear_x_pct * 0.01 * self.profile.max_speed_in_s
             self._odometer += abs(v) * (t1 - self._t)

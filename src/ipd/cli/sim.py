@@ -61,6 +61,19 @@ def add_world_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def video_recorder(world: str):
+    """The physics world through MuJoCo's offscreen renderer where this machine has a GL context;
+    otherwise (and for the kinematic world) a matplotlib side view of the ground truth."""
+    if world == "physics":
+        from ipd.hardware.sim.physics import render
+
+        if render.available():
+            return render.MujocoVideo()
+    from ipd.observe.side_view import SideViewRecorder
+
+    return SideViewRecorder()
+
+
 def stair_options(args: argparse.Namespace):
     """The physics world's ``StairOptions`` from the flags (None for the kinematic world); a bad
     value is a usage error."""
@@ -124,9 +137,7 @@ def run(args: argparse.Namespace) -> int:
     if args.video:
         if args.foxglove:
             raise UsageError("--video and --foxglove: one at a time")
-        from ipd.observe.side_view import SideViewRecorder
-
-        recorder = SideViewRecorder()
+        recorder = video_recorder(args.world)
         extra["observer"] = recorder
     from dataclasses import replace
 
@@ -146,11 +157,15 @@ def run(args: argparse.Namespace) -> int:
         **extra,
     )
     if recorder is not None:
-        from ipd.observe.side_view import write_animation
-
         title = f"{args.direction} {args.steps} x {args.rise}/{args.run} in, {args.world} world"
         try:
-            write_animation(recorder, args.video, title=title)
+            if hasattr(recorder, "write"):  # MuJoCo's renderer
+                recorder.write(args.video)
+                recorder.close()
+            else:
+                from ipd.observe.side_view import write_animation
+
+                write_animation(recorder, args.video, title=title)
         except (OSError, ValueError) as exc:
             raise UsageError(f"--video {args.video}: {exc}") from None
     if args.json:

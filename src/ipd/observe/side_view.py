@@ -44,7 +44,7 @@ class SideViewRecorder:
     """Samples the robot every ``every_s`` seconds of simulated time (an observer of ``SimTick``s,
     or call ``sample(robot, t)`` yourself)."""
 
-    every_s: float = 0.25
+    every_s: float = 0.5
     frames: list[SideFrame] = field(default_factory=list)
     outline: Polyline | None = None
     _next_t: float = 0.0
@@ -75,7 +75,7 @@ def write_animation(rec: SideViewRecorder, path: str, fps: float = 10.0, title: 
         raise ValueError("nothing recorded")
     xs = [p[0] for p in rec.outline] + [p[0] for f in rec.frames for p in f.body]
     zs = [p[1] for p in rec.outline] + [p[1] for f in rec.frames for p in f.body]
-    fig, ax = plt.subplots(figsize=(8, 4.5), dpi=80)
+    fig, ax = plt.subplots(figsize=(8, 4.5), dpi=64)
     ax.set_aspect("equal")
     ax.set_xlim(min(xs) - 5, max(xs) + 5)
     ax.set_ylim(min(zs) - 5, max(zs) + 20)
