@@ -112,7 +112,7 @@ def _replay_trace(args: argparse.Namespace) -> int:
 
 def _replay_raw(args: argparse.Namespace) -> int:
     from ipd.observe.replay import load_raw_log, replay_raw
-    from ipd.service.recording import RecordingError
+    from ipd.service.closed_loop import ClosedLoopError
     from ipd.service.trace import TraceError
 
     if not (args.behavior and args.stairs):
@@ -131,7 +131,7 @@ def _replay_raw(args: argparse.Namespace) -> int:
                 record=args.record,
                 progress=advance,
             )
-    except (TraceError, RecordingError) as exc:
+    except (TraceError, ClosedLoopError) as exc:
         raise UsageError(str(exc)) from None
     except OSError as exc:
         raise UsageError(f"--record {args.record}: {exc.strerror or exc}") from None
@@ -160,19 +160,3 @@ def run(args: argparse.Namespace) -> int:
     except TraceError as exc:
         raise UsageError(str(exc)) from None
     return _replay_trace(args) if kind == "trace" else _replay_raw(args)
-
-
-def sim_recorder(path: str) -> Callable[..., dict[str, Any]]:
-    """``ipd sim --record FILE``: :func:`ipd.service.recording.run_recorded` writing ``path``, with its
-    errors (stairs Set Behavior cannot carry, an unwritable file) as one-line usage errors."""
-    from ipd.service.recording import RecordingError, run_recorded
-
-    def simulate(direction: str, params: Any, **kwargs: Any) -> dict[str, Any]:
-        try:
-            return run_recorded(direction, params, path, **kwargs)
-        except RecordingError as exc:
-            raise UsageError(f"--record: {exc}") from None
-        except OSError as exc:
-            raise UsageError(f"--record {path}: {exc.strerror or exc}") from None
-
-    return simulate

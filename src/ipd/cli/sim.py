@@ -58,36 +58,38 @@ def run(args: argparse.Namespace) -> int:
     from ipd.core.stair_geometry import InvalidStairs, StairParams
     from ipd.service.simulate import run_behavior
 
-    try:  # the simulator takes fractional inches; a recorded run's Set Behavior checks whole ones
+    try:  # the world takes fractional inches; the controller is commanded whole ones (closed_loop)
         params = StairParams.checked(args.rise, args.run, args.steps, args.heading)
     except InvalidStairs as exc:
         raise UsageError(str(exc)) from None
     disturbances = [parse_slip(s) for s in args.slip]
     simulate = run_behavior
-    if args.record:  # through the Controller, in the service's trace format (ipd.service.recording)
-        from ipd.cli.replay import sim_recorder
-
-        simulate = sim_recorder(args.record)
+    kwargs: dict = {"trace": args.record}  # --record: the same run, its trace written too
     if args.foxglove:  # the same recorded climb, ticked in real time with the live Foxglove channels
         from ipd.cli.export import foxglove_simulator
 
         simulate = foxglove_simulator(args.foxglove, args.record)
+        kwargs = {}
     from dataclasses import replace
 
     from ipd.core.profile import ANDROS
 
     profile = ANDROS if args.counter is None else replace(ANDROS, counter=args.counter)
-    summary = simulate(
-        args.direction,
-        params,
-        profile=profile,
-        seed=args.seed,
-        controller=args.controller,
-        disturbances=disturbances,
-        start_heading_deg=args.start_heading,
-        start_offset_in=args.start_offset,
-        max_time_s=args.max_time,
-    )
+    try:
+        summary = simulate(
+            args.direction,
+            params,
+            profile=profile,
+            seed=args.seed,
+            controller=args.controller,
+            disturbances=disturbances,
+            start_heading_deg=args.start_heading,
+            start_offset_in=args.start_offset,
+            max_time_s=args.max_time,
+            **kwargs,
+        )
+    except OSError as exc:
+        raise UsageError(f"--record {args.record}: {exc.strerror or exc}") from None
     if args.json:
         print(json.dumps(summary))
     else:

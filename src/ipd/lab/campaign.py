@@ -10,17 +10,21 @@ or a Dask cluster), writes each run as one JSON line when it completes and summa
 
 from __future__ import annotations
 
+import json
 import re
 import shlex
 from collections import Counter
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import Executor, as_completed
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from typing import IO, Any
 
 import numpy as np
 
+from ipd.core.profile import ANDROS
 from ipd.core.stair_geometry import StairParams
+from ipd.hardware.sim.noise import Disturbance, parse_disturbance
+from ipd.service import simulate
 
 RISE_IN = (6.0, 8.5)  # issue 8
 RUN_IN = (9.0, 12.0)  # issue 8
@@ -58,9 +62,7 @@ class Scenario:
     def params(self) -> StairParams:
         return StairParams(self.rise_in, self.run_in, self.steps, self.heading_deg)
 
-    def disturbances(self) -> list[Any]:
-        from ipd.hardware.sim.noise import parse_disturbance
-
+    def disturbances(self) -> list[Disturbance]:
         return [parse_disturbance(s) for s in self.slips]
 
     def command(self) -> str:
@@ -170,13 +172,8 @@ def failure_class(summary: dict[str, Any]) -> str:
 def run_one(scenario: Scenario) -> dict[str, Any]:
     """Run one scenario; the record written to runs.jsonl. Never raises: a crash is a run with
     ``result`` "ERROR" and the exception as its reason."""
-    from dataclasses import replace
-
-    from ipd.core.profile import ANDROS
-    from ipd.service.simulate import run_behavior
-
     try:
-        summary = run_behavior(
+        summary = simulate.run_behavior(
             scenario.direction,
             scenario.params(),
             profile=replace(ANDROS, counter=scenario.counter),
@@ -209,8 +206,6 @@ def run_campaign(
 ) -> list[dict[str, Any]]:
     """Submit every scenario to ``executor``; write each record to ``out`` as one flushed JSON line
     as it completes; return the records sorted by run index."""
-    import json
-
     futures = [executor.submit(run_one, s) for s in scenarios]
     records = []
     for fut in as_completed(futures):

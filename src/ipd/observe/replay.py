@@ -28,17 +28,19 @@ from pathlib import Path
 from typing import Any
 
 from ipd.core.calibration import dwt_angle_deg, gp2d12_distance_in
-from ipd.core.frames import NEVER, STOP, ActuatorCommand, SensorFrame
+from ipd.core.frames import NEVER, SensorFrame
 from ipd.core.profile import ANDROS, PROFILES, PlatformProfile
 from ipd.core.stair_geometry import StairParams
+from ipd.hardware.logged import LoggedSensors
 from ipd.service.access import AllowList
+from ipd.service.closed_loop import ClosedLoopTick, run_closed_loop
 from ipd.service.controller import Controller, Inbound
 from ipd.service.discovery import DiscoveryConfig
+from ipd.service.tick_record import outputs
 from ipd.service.trace import (
     TraceError,
     TreeView,
     check_tree_line,
-    command_to_json,
     frame_from_json,
     read_trace,
     trace_parts,
@@ -276,15 +278,6 @@ def differences(recorded: dict[str, Any], replayed: dict[str, Any]) -> list[dict
     return out
 
 
-def replayed_line(result: Any) -> dict[str, Any]:
-    """The outputs of one re-executed tick in the trace's shape."""
-    return {
-        **result.record,
-        "command": command_to_json(result.command),
-        "outbound": [{"peer": o.peer, "framing": o.framing, "hex": o.data.hex()} for o in result.outbox],
-    }
-
-
 @dataclass
 class ReplayReport:
     trace: str
@@ -336,11 +329,6 @@ def replay_trace(
     done = 0
     t_start = trace.ticks[0].t
     t_end = t_start
-    # The trees (and py_trees) are imported on the first Set Behavior; do it before the clock starts,
-    # so the speed reported is the replay's, not a one-time import's.
-    import ipd.trees.builders
-    import ipd.trees.runner  # noqa: F401
-
     start = time.perf_counter()
     for item in trace.ticks:
         if until is not None and item.t > until:
@@ -351,7 +339,7 @@ def replay_trace(
         if progress is not None:
             progress(1)
         if compare:
-            found = differences(item.line, replayed_line(result))
+            found = differences(item.line, outputs(result))
             if found:
                 first = {"tick": item.tick, "t": item.t, "where": item.where, "differences": found}
                 break
@@ -502,26 +490,6 @@ def load_raw_log(path: str | os.PathLike[str], profile: PlatformProfile = ANDROS
     return frames
 
 
-class LoggedSensors:
-    """The Hardware interface over a list of logged frames: frame i on tick i; commands are kept."""
-
-    def __init__(self, frames: list[SensorFrame]) -> None:
-        self.frames = frames
-        self.index = 0
-        self.commands: list[ActuatorCommand] = []
-
-    def read(self, t: float) -> SensorFrame:
-        frame = self.frames[self.index]
-        self.index += 1
-        return frame
-
-    def write(self, command: ActuatorCommand, t: float) -> None:
-        self.commands.append(command)
-
-    def close(self) -> None:
-        pass
-
-
 @dataclass
 class RawReplay:
     log: str
@@ -559,48 +527,46 @@ def replay_raw(
     record: str | os.PathLike[str] | None = None,
     progress: Callable[[int], None] | None = None,
 ) -> RawReplay:
-    """Run the Controller over logged frames with ``direction`` commanded on ``params`` (the same
-    scripted OCU as ``ipd sim --record``); optionally write the re-execution as a trace."""
-    from ipd.service.recording import ScriptedOcu, controller_header, set_behavior_message
-    from ipd.service.tickloop import TickLoop
-    from ipd.service.trace import TraceWriter
-
-    message = set_behavior_message(direction, params)
-    ctrl = Controller(profile, halt_controller=controller)
+    """Run the Controller over logged frames with ``direction`` commanded on ``params``: the closed
+    loop of ``ipd sim`` (``ipd.service.closed_loop``) on the log's own clock, ending when the
+    behaviour does or the log (or ``until``) runs out; optionally write the re-execution as a trace."""
     hardware = LoggedSensors(frames)
-    writer = None
-    if record:
-        header = controller_header(ctrl, hardware="log", source=str(log), behaviour=direction)
-        header["virtual_time"] = False
-        writer = TraceWriter(record, header=header, max_bytes=0)
-    loop = TickLoop(ctrl, hardware, tick_s=profile.tick_s, record=writer.write if writer else None)
-    ocu = ScriptedOcu(ctrl, message, lambda: loop.t)
-    loop.drain = ocu.drain
+    ticks = sum(1 for f in frames if until is None or f.t <= until)
     stages: list[dict[str, Any]] = []
     refused: list[str] = []
-    steps = None
-    try:
-        for k, frame in enumerate(frames):
-            if until is not None and frame.t > until:
-                break
-            loop.k, loop.t = k, frame.t
-            result = loop.tick_once(frame.t)
-            if progress is not None:
-                progress(1)
-            for event in result.record.get("events", ()):
-                if event["event"] == "stage":
-                    stages.append({"t": frame.t, "stage": event.get("stage"), "name": event.get("name")})
-                elif event["event"] == "refused":
-                    refused.append(f"{event.get('message')}: {event.get('reason')}")
-            if ctrl.running is not None:
-                steps = int(getattr(ctrl.percepts, "step_count", 0))
-            if ocu.behavior_sent and ctrl.last_result is not None:
-                break
-    finally:
-        if writer is not None:
-            writer.write({"kind": "end", "t": loop.t, "reason": "log", "ticks": loop.k + 1})
-            writer.close()
-    if ctrl.last_result is not None:
-        steps = ctrl.last_result.get("steps", steps)
-    hardware.write(STOP, loop.t)
-    return RawReplay(str(log), loop.k + 1, loop.t, ctrl.state, ctrl.last_result, steps, stages, refused)
+    last: dict[str, Any] = {}
+
+    def watch(tick: ClosedLoopTick) -> None:
+        for event in tick.result.record.get("events", ()):
+            if event["event"] == "stage":
+                stages.append({"t": tick.t, "stage": event.get("stage"), "name": event.get("name")})
+            elif event["event"] == "refused":
+                refused.append(f"{event.get('message')}: {event.get('reason')}")
+        last.update(t=tick.t, state=tick.controller.state, result=tick.controller.last_result)
+        if progress is not None:
+            progress(1)
+
+    summary, _ = run_closed_loop(
+        hardware,
+        params,
+        direction,
+        profile=profile,
+        controller=controller,
+        clock=hardware.t_of,
+        max_time_s=math.inf,
+        max_ticks=ticks,
+        settle_s=0.0,
+        trace=record,
+        header={"hardware": "log", "source": str(log), "virtual_time": False},
+        on_tick=watch,
+    )
+    return RawReplay(
+        str(log),
+        summary["ticks"],
+        last.get("t", 0.0),
+        last.get("state", "Initialize"),
+        last.get("result"),
+        summary["steps_counted"],
+        stages,
+        refused,
+    )

@@ -41,7 +41,7 @@ from typing import Any
 
 import jaus_codec as jc
 from ipd.core.frames import STOP, ActuatorCommand, SensorFrame
-from ipd.core.perception import Perception, drive_sign
+from ipd.core.perception import Perception, Percepts, drive_sign
 from ipd.core.profile import ANDROS, PlatformProfile
 from ipd.core.stair_geometry import StairParams
 from ipd.service.access import AllowList
@@ -51,7 +51,7 @@ from ipd.service.endpoint import ACK, ACK_NAK_REQUIRED, NAK, Endpoint, Inbound, 
 from ipd.service.lifecycle import Lifecycle
 from ipd.service.node import GLOBAL_POSE_SENSOR, IPD, PRIMITIVE_DRIVER, Node
 from ipd.service.supervisor import RunningBehaviour, Supervisor
-from ipd.service.trace import command_to_json
+from ipd.service.tick_record import controller_fields
 from jaus_codec import Address
 
 __all__ = ["ACK", "ACK_NAK_REQUIRED", "NAK", "REPORTS", "Controller", "Inbound", "Outbound", "TickResult"]
@@ -84,42 +84,6 @@ class TickResult:
     command: ActuatorCommand
     outbox: list[Outbound]
     record: dict[str, Any]
-
-
-TRACE_DIGITS = 4
-"""Derived floats in the trace (percepts) are rounded to this many decimals: 1e-4 in or deg, far
-below the resolution of the 8-bit ADCs behind them (thesis 2.3.1-2.3.2). The raw frame stays exact."""
-_SCALE = 10.0**TRACE_DIGITS
-
-
-def _derived(x: float | None) -> float | None:
-    """A derived float as the trace holds it: rounded; None for missing or non-finite."""
-    if x is None or x - x != 0:  # None, inf or nan
-        return None
-    return round(x * _SCALE) / _SCALE  # twice as fast as round(x, 4), same shortest repr
-
-
-def _percepts_json(p: Any) -> dict[str, Any] | None:
-    """``ipd.core.perception.Percepts`` field by field (docs/trace_format.md): the tick runs this, so no
-    reflection; ``t`` exact, derived floats rounded."""
-    if p is None:
-        return None
-    d = _derived
-    return {
-        "t": p.t,
-        "heading_deg": d(p.heading_deg),
-        "pitch_deg": d(p.pitch_deg),
-        "track_front_deg": d(p.track_front_deg),
-        "track_rear_deg": d(p.track_rear_deg),
-        "ir_front_in": d(p.ir_front_in),
-        "ir_rear_in": d(p.ir_rear_in),
-        "d2_front": d(p.d2_front),
-        "d2_rear": d(p.d2_rear),
-        "step_count": p.step_count,
-        "step_event": p.step_event,
-        "end_of_world": p.end_of_world,
-        "stale": list(p.stale),
-    }
 
 
 class Controller:
@@ -334,54 +298,22 @@ class Controller:
         return jc.ReportGlobalPose(presence_vector=sum(bits[k] for k in values), **values)
 
     # --------------------------------------------------------------------------------- the record
-    def _record(self, percepts: Any) -> dict[str, Any]:
-        """The tick's record (docs/trace_format.md, version 2), built field by field from known types:
-        it runs every tick, so no reflection and no per-node dicts but the changed ones."""
+    def _record(self, percepts: Percepts) -> dict[str, Any]:
+        """The tick's record (``ipd.service.tick_record``, docs/trace_format.md)."""
         running = self.running
         lc = self.lifecycle
-        record: dict[str, Any]
-        if running is not None:
-            runner = running.runner
-            recorder = running.recorder
-            statuses, changes = recorder.observe()
-            record = {
-                "state": lc.state,
-                "status_code": lc.status_code,
-                "behaviour": running.kind,
-                "params": running.params,
-                "protocol": runner.protocol,
-                "stage": runner.stage,
-                "stage_name": runner.stage_name,
-                "tree_status": runner.status.name,
-                "tree": statuses,
-                "tree_changes": changes,
-            }
-        else:
-            record = {
-                "state": lc.state,
-                "status_code": lc.status_code,
-                "behaviour": None,
-                "params": None,
-                "protocol": None,
-                "stage": None,
-                "stage_name": None,
-                "tree_status": None,
-            }
-            if self._ended is not None:  # halted or complete this tick: the tree as it ended
-                recorder, statuses, changes = self._ended
-                record["tree"], record["tree_changes"] = statuses, changes
-            else:
-                recorder = None
-                record["tree"], record["tree_changes"] = None, []
-        if recorder is not None and not recorder.announced:
-            recorder.announced = True
-            record["tree_nodes"] = recorder.structure  # a new tree: its own trace line (ipd.service.trace)
-        record["percepts"] = _percepts_json(percepts)
-        record["teleop"] = command_to_json(self.teleop)
-        record["controllers"] = {
-            key: str(ctl.controller) if ctl.controller else None for key, ctl in self._control_keys
-        }
-        record["last_result"] = self.last_result
-        record["counters"] = dict(sorted(self.counters.items()))
-        record["events"] = self._events
-        return record
+        return controller_fields(
+            state=lc.state,
+            status_code=lc.status_code,
+            behaviour=running.kind if running else None,
+            params=running.params if running else None,
+            runner=running.runner if running else None,
+            recorder=running.recorder if running else None,
+            ended=self._ended,
+            percepts=percepts,
+            teleop=self.teleop,
+            controllers=((key, ctl.controller) for key, ctl in self._control_keys),
+            last_result=self.last_result,
+            counters=self.counters,
+            events=self._events,
+        )

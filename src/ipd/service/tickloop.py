@@ -23,7 +23,7 @@ from typing import Any, Protocol
 
 from ipd.core.frames import STOP, ActuatorCommand, SensorFrame
 from ipd.hardware.base import Hardware
-from ipd.service.trace import command_to_json, frame_to_json
+from ipd.service.tick_record import tick_line
 
 # Tick-duration histogram bucket upper bounds, seconds (Prometheus style, +Inf implied).
 BUCKETS_S: tuple[float, ...] = (
@@ -109,10 +109,6 @@ class TickStats:
         }
 
 
-def inbound_to_json(item: Any) -> dict[str, Any]:
-    return {"t": item.t_received, "peer": item.peer, "framing": item.framing, "hex": item.data.hex()}
-
-
 class TickLoop:
     """One tick of I/O around the controller, and the deadline loop that repeats it."""
 
@@ -154,8 +150,12 @@ class TickLoop:
             return 0.0
         return (self.clock() - self._wall0) * (self.speed if self.virtual_time else 1.0)
 
-    def tick_once(self, t: float) -> Any:
-        """Read, step, write, send, record, log: one tick at controller time ``t``."""
+    def tick(self, t: float) -> Any:
+        """Tick ``k`` at controller time ``t``: read, step, write, send, record, log; then ``k += 1``.
+
+        The one tick of every closed loop: :meth:`run` calls it on the deadline, a virtual-clock run
+        (``ipd.service.closed_loop``) calls it back to back."""
+        self.t = t
         frame = self.hardware.read(t)
         inbox = self.drain()
         result = self.controller.step(t, frame, inbox)
@@ -164,22 +164,11 @@ class TickLoop:
         for out in result.outbox:
             self.send(out)
         if self.record is not None:
-            self.record(
-                {
-                    "tick": self.k,
-                    "t": t,
-                    "frame": frame_to_json(frame),
-                    "inbound": [inbound_to_json(i) for i in inbox],
-                    **result.record,
-                    "command": command_to_json(result.command),
-                    "outbound": [
-                        {"peer": o.peer, "framing": o.framing, "hex": o.data.hex()} for o in result.outbox
-                    ],
-                }
-            )
+            self.record(tick_line(self.k, t, frame, inbox, result))
         if self.log is not None:
             for event in result.record.get("events", ()):
                 self.log({"t": t, **event})
+        self.k += 1
         return result
 
     async def run(self, stop: asyncio.Event, max_ticks: int | None = None) -> TickStats:
@@ -199,15 +188,12 @@ class TickLoop:
             else:
                 await asyncio.sleep(0)  # let the datagram side run even when behind
             start = self.clock()
-            t = self.k * self.tick_s if self.virtual_time else start - self._wall0
-            self.t = t
-            self.tick_once(t)
+            self.tick(self.k * self.tick_s if self.virtual_time else start - self._wall0)
             end = self.clock()
             next_deadline = deadline + period_wall
             lateness = max(0.0, start - deadline)
             self.stats.late_ticks += int(lateness > period_wall)
             self.stats.record(end - start, lateness, end - start > period_wall)
-            self.k += 1
             if end > next_deadline + 5 * period_wall:
                 # Far behind (the machine stalled): resynchronise rather than burst-tick to catch up.
                 self.stats.skipped_deadlines += int((end - next_deadline) / period_wall)
