@@ -91,7 +91,7 @@ def test_a_slip_back_of_two_steps_is_followed_by_the_count():
         StairParams(7.0, 11.0, 12, 0.0),
         seed=4,
         disturbances=[LinearSlip(2, at_step=6)],
-        observer=lambda k: seen.append((k.percepts.step_count, k.robot.truth.ir_nosings_passed)),
+        observer=lambda k: seen.append((k.percepts.step_count, k.truth.ir_nosings_passed)),
     )
     assert_clean_finish(r, 12)
     counts = [c for c, _ in seen]
