@@ -5,6 +5,8 @@ deadline loop of ``ipd.service.tickloop.TickLoop`` for N minutes of wall time (s
 timing). It is kept busy: whenever the IPD is idle, a fresh simulated world is placed for the next
 direction and a Set Behavior (alternating ascend and descend, 12 steps) arrives as a JAUS datagram,
 and a Query Component Status arrives every tick, so every tick decodes and answers a message.
+Everything a behaviour start needs is imported with the controller (nothing is imported inside a
+tick); ``start_tick_ms``: the wall time of ``Controller.step`` on the ticks a behaviour started on.
 
     .venv/bin/python tools/bench_runner.py --minutes 5
 """
@@ -17,6 +19,7 @@ import json
 import os
 import platform
 import sys
+import time
 from dataclasses import replace
 
 import jaus_codec as jc
@@ -73,7 +76,19 @@ def main() -> int:
 
     controller = Controller()
     world = CyclingWorld()
+    world.place(0.0)  # the world exists before the service starts, as a real robot does
     loop: TickLoop
+    start_ticks_s: list[float] = []
+    step = controller.step
+
+    def timed_step(t, frame, inbox):
+        t0 = time.perf_counter()
+        result = step(t, frame, inbox)
+        if any(e["event"] == "start" for e in result.record["events"]):
+            start_ticks_s.append(time.perf_counter() - t0)
+        return result
+
+    controller.step = timed_step  # type: ignore[method-assign]
 
     def drain() -> list[Inbound]:
         t = loop.t
@@ -110,7 +125,11 @@ def main() -> int:
                 "minutes": args.minutes,
                 "speed": args.speed,
                 "period_ms": ANDROS.tick_s * 1000,
-                "behaviours_started": world.behaviours,
+                "behaviours_started": len(start_ticks_s),
+                "start_tick_ms": {
+                    "max": round(max(start_ticks_s, default=0.0) * 1000, 3),
+                    "mean": round(sum(start_ticks_s) / max(1, len(start_ticks_s)) * 1000, 3),
+                },
                 "commands_accepted": completes,
                 **summary,
                 "machine": {

@@ -71,7 +71,9 @@ def test_same_seed_same_runs_whatever_the_worker_count(two_workers, tmp_path):
     assert by_run(lines(tmp_path)) == by_run(lines(out2))
 
 
-def test_a_run_is_reproduced_by_its_ipd_sim_command(two_workers):
+def test_a_run_is_reproduced_by_its_ipd_sim_command_and_recorded(two_workers, tmp_path):
+    """The reproduce line gives the run exactly, and with ``--record`` the same run as a trace that
+    replays exactly: a campaign run is the service's closed loop, so a failure can be replayed."""
     _, out = two_workers
     recs = sorted(lines(out), key=lambda r: r["run"])
     # a failure if there is one (the interesting case), and a run with slips
@@ -80,10 +82,16 @@ def test_a_run_is_reproduced_by_its_ipd_sim_command(two_workers):
     for rec in (failures[:1] + slipped[:1]) or recs[:2]:
         argv = shlex.split(rec["reproduce"])
         assert argv[:2] == ["ipd", "sim"] and "--json" in argv
-        proc = subprocess.run([IPD, *argv[1:]], capture_output=True, text=True, timeout=120)
+        trace = tmp_path / f"run{rec['run']}.jsonl"
+        proc = subprocess.run(
+            [IPD, *argv[1:], "--record", str(trace)], capture_output=True, text=True, timeout=300
+        )
         assert proc.returncode == (0 if rec["result"] == "SUCCESS" else 1), proc.stderr
         sim = json.loads(proc.stdout)
+        assert sim.pop("trace") == str(trace)
         assert sim == {k: rec[k] for k in sim}  # every field of the sim summary, exactly
+        replay = subprocess.run([IPD, "replay", str(trace)], capture_output=True, text=True, timeout=300)
+        assert replay.returncode == 0, replay.stdout + replay.stderr
 
 
 def test_progress_bar_on_a_terminal(tmp_path):

@@ -88,9 +88,8 @@ def test_a_users_own_hardware_runs_through_the_whole_controller(tmp_path):
     assert summary["ticks"] == len(rig.written) == round(31.0 / 0.05)
     assert summary["steps_true"] is None and summary["hazards"] is None  # no truth callback given
     lines = list(read_trace(path))
-    messages = [
-        type(jc.decode(bytes.fromhex(i["hex"]))[1]).__name__ for line in lines for i in line.get("inbound", ())
-    ]
+    inbound = [bytes.fromhex(i["hex"]) for line in lines for i in line.get("inbound", ())]
+    messages = [type(jc.decode(data)[1]).__name__ for data in inbound]
     assert messages == ["RequestComponentControl", "SetBehavior", "SetEmergency"]
     assert lines[-1] == {"version": 2, "kind": "end", "t": lines[-2]["t"], "reason": "timeout", "ticks": 620}
     assert replay_trace(load_trace(path)).identical

@@ -3,7 +3,10 @@
 Run ``i`` of a campaign with seed ``S`` owns one integer, its *run seed*, derived from ``(S, i)`` with
 numpy's ``SeedSequence``. The run seed draws the scenario (:func:`draw_scenario`) and is also the
 simulator's seed, so a run is a pure function of it and one ``ipd sim`` command line reproduces it
-(:meth:`Scenario.command`). The campaign itself only fans the runs out to an executor (local processes
+(:meth:`Scenario.command`, ``--record`` included). A run is what the service does: the one closed loop
+(``ipd.service.closed_loop``) through the Controller, the behaviour started by a Set Behavior datagram
+that carries the rise and run in whole inches while the world keeps the drawn fractional ones. The
+campaign itself only fans the runs out to an executor (local processes
 or a Dask cluster), writes each run as one JSON line when it completes and summarises them
 (:func:`summarize`). Ranges and rates: docs/CAMPAIGN.md.
 """

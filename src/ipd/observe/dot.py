@@ -15,6 +15,11 @@ import subprocess
 from collections.abc import Sequence
 from typing import Any
 
+from ipd.core.profile import ANDROS, PlatformProfile
+from ipd.core.stair_geometry import StairParams
+from ipd.trees.builders import tree_for
+from ipd.trees.runner import BehaviorRunner
+
 STATUS_FILL = {
     "SUCCESS": "#9be39b",  # green
     "FAILURE": "#f28b82",  # red
@@ -109,13 +114,9 @@ def legend_title(line: dict[str, Any]) -> str:
 
 
 def bare_rows(
-    behavior: str, params: Any, profile: Any = None, controller: str = "predictive"
+    behavior: str, params: StairParams, profile: PlatformProfile | None = None, controller: str = "predictive"
 ) -> list[dict[str, Any]]:
     """The snapshot of a freshly built tree (every node not visited): its bare structure."""
-    from ipd.core.profile import ANDROS
-    from ipd.trees.builders import tree_for
-    from ipd.trees.runner import BehaviorRunner
-
     profile = profile or ANDROS
     runner = BehaviorRunner(tree_for(behavior, params, profile, controller), profile, namespace="dot")
     return runner.snapshot()
