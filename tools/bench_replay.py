@@ -1,9 +1,10 @@
 """Replay speed as a multiple of real time (issue 7 aims for >= 500x), and the trace's cost.
 
-Records a simulated ascent through the Controller (``ipd.service.recording``), then, best of ``--repeat``
-runs: the Controller's own step alone (ticks/s), and replay with and without comparison. Each is
-timed on the wall clock and on this process's CPU time (``cpu``): the machine is shared, and the CPU
-figure is the one other engineers' jobs do not move. Also the trace's bytes a tick. Usage:
+Records a simulated ascent through the Controller (the closed loop, ``ipd.service.closed_loop``),
+then, best of ``--repeat`` runs: the Controller's own step alone (ticks/s), and replay with and
+without comparison. Each is timed on the wall clock and on this process's CPU time (``cpu``): the
+machine is shared, and the CPU figure is the one other engineers' jobs do not move. Also the
+trace's bytes a tick. Usage:
 ``python tools/bench_replay.py [--steps 12] [--repeat 5] [--trace FILE]``.
 """
 
@@ -59,7 +60,7 @@ def main() -> None:
             "bytes_per_tick": round(size / n),
             "load_s": round(load_s, 3),
         }
-        replay_trace(trace, compare=False)  # warm up: imports (py_trees, the trees) happen once
+        replay_trace(trace, compare=False)  # warm up: first-call costs (caches, allocator) happen once
         runs = [_steps_only(trace) for _ in range(args.repeat)]
         wall, cpu = min(r[0] for r in runs), min(r[1] for r in runs)
         out["step_us_per_tick"] = round(wall / n * 1e6, 1)
