@@ -6,7 +6,9 @@ timing). It is kept busy: whenever the IPD is idle, a fresh simulated world is p
 direction and a Set Behavior (alternating ascend and descend, 12 steps) arrives as a JAUS datagram,
 and a Query Component Status arrives every tick, so every tick decodes and answers a message.
 Everything a behaviour start needs is imported with the controller (nothing is imported inside a
-tick); ``start_tick_ms``: the wall time of ``Controller.step`` on the ticks a behaviour started on.
+tick); ``start_tick_ms``: the wall time of ``Controller.step`` on the ticks a behaviour started on;
+``step_cpu_ms``: its thread CPU time on every tick (on a shared machine the wall figures include
+waiting for a core).
 
     .venv/bin/python tools/bench_runner.py --minutes 5
 """
@@ -79,11 +81,13 @@ def main() -> int:
     world.place(0.0)  # the world exists before the service starts, as a real robot does
     loop: TickLoop
     start_ticks_s: list[float] = []
+    step_cpu_s: list[float] = []
     step = controller.step
 
     def timed_step(t, frame, inbox):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         result = step(t, frame, inbox)
+        step_cpu_s.append(time.thread_time() - c0)
         if any(e["event"] == "start" for e in result.record["events"]):
             start_ticks_s.append(time.perf_counter() - t0)
         return result
@@ -129,6 +133,10 @@ def main() -> int:
                 "start_tick_ms": {
                     "max": round(max(start_ticks_s, default=0.0) * 1000, 3),
                     "mean": round(sum(start_ticks_s) / max(1, len(start_ticks_s)) * 1000, 3),
+                },
+                "step_cpu_ms": {  # this thread's CPU time in Controller.step: what load does not add
+                    "max": round(max(step_cpu_s, default=0.0) * 1000, 3),
+                    "p99": round(sorted(step_cpu_s)[int(0.99 * (len(step_cpu_s) - 1))] * 1000, 3),
                 },
                 "commands_accepted": completes,
                 **summary,
