@@ -1,6 +1,6 @@
 """Rigs for the fault-injection tests (issue 8): the whole controller, in virtual time, with faults.
 
-``ClimbRig`` drives ``Controller`` through the real ``TickLoop.tick_once`` on any ``Hardware``,
+``ClimbRig`` drives ``Controller`` through the real ``TickLoop.tick`` on any ``Hardware``,
 writes the real trace (``TraceWriter``) and the real log lines (``configure_logging`` +
 ``log_event``), and plays an OCU that sends datagrams. ``SerialWorld`` is a ``Hardware`` made of
 ``SerialHardware`` over real ptys, with a ``SimulatedRobot`` playing the devices on the master
@@ -124,10 +124,8 @@ class ClimbRig:
 
     def tick(self, *inbox: Inbound) -> Any:
         t = self.loop.k * ANDROS.tick_s
-        self.loop.t = t
         self.pending += [Inbound(t, i.data, i.peer, i.framing) for i in inbox]
-        result = self.loop.tick_once(t)
-        self.loop.k += 1
+        result = self.loop.tick(t)
         self.results.append(result)
         self.events += len(result.record["events"])
         return result

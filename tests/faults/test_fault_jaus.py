@@ -2,7 +2,7 @@
 lower-authority OCU trying to take control mid-climb, and a short hypothesis fuzz of the
 datagram handler (the million-input run is ``tools/fuzz_datagrams.py``, by hand).
 
-In-process: the whole controller in the real ``TickLoop.tick_once`` on the simulated robot, with
+In-process: the whole controller in the real ``TickLoop.tick`` on the simulated robot, with
 the service's trace and log. Every test ends with the climb's outcome against ground truth and
 the check that no trace or log line was lost.
 """
