@@ -235,17 +235,13 @@ class _Outcome:
             self.tree.start(nodes)
         self.tree.tick(record)
         if record.get("behaviour") == self.kind:
-            self.protocol, self.stage, self.stage_name = (
-                record["protocol"],
-                record["stage"],
-                record["stage_name"],
-            )
+            self.protocol, self.stage = record["protocol"], record["stage"]
+            self.stage_name = record["stage_name"]
             percepts = record.get("percepts")
             if percepts is not None:
                 self.steps = int(percepts["step_count"])
-            if (
-                truth is not None and (self.stage or 0) >= 1
-            ):  # the skew the guard is there for: after alignment
+            # The skew the guard is there for: after the opening alignment (stage 0).
+            if truth is not None and (self.stage or 0) >= 1:
                 self.max_skew = max(self.max_skew or 0.0, abs(truth.skew_deg))
         if self.ended is not None:
             return
@@ -324,7 +320,8 @@ def run_closed_loop(
     if isinstance(trace, TraceWriter):
         record, path = trace.write, str(trace.path)
     elif isinstance(trace, (str, os.PathLike)):
-        head = trace_header(profile, controller, ctrl.node.address(IPD), behaviour=behavior, **(header or {}))
+        world_fields = {"behaviour": behavior, **(header or {})}
+        head = trace_header(profile, controller, ctrl.node.address(IPD), **world_fields)
         writer = TraceWriter(trace, header=head, max_bytes=0)
         record, path = writer.write, str(trace)
     else:
