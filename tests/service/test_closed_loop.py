@@ -6,12 +6,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import pytest
+
 import jaus_codec as jc
 from ipd.core.frames import STOP, ActuatorCommand, SensorFrame
 from ipd.core.stair_geometry import StairParams
 from ipd.hardware.base import Hardware
 from ipd.observe.replay import load_trace, replay_trace
-from ipd.service.closed_loop import run_closed_loop
+from ipd.service.closed_loop import ClosedLoopError, run_closed_loop
 from ipd.service.simulate import run_behavior, sim_world
 from ipd.service.trace import read_trace
 
@@ -116,10 +118,11 @@ def test_the_behaviour_waits_for_start_after_s():
     assert started == min(t for t, _ in seen if t >= 2.0)
 
 
-def test_stairs_the_controller_refuses_end_the_run_with_its_reason():
-    summary, _ = run_closed_loop(BlocksRig(), StairParams(0.4, 11.0, 3, 90.0), "ascend", settle_s=0.0)
-    assert summary["result"] == "FAILURE" and summary["reason"].startswith("refused: stairs out of range")
-    assert summary["commanded"]["rise_in"] == 0.0 and summary["ticks"] < 5
+def test_stairs_set_behavior_cannot_carry_are_refused_before_the_run():
+    rig = BlocksRig()
+    with pytest.raises(ClosedLoopError, match="out of range"):  # 0.4 in rounds to 0 in
+        run_closed_loop(rig, StairParams(0.4, 11.0, 3, 90.0), "ascend")
+    assert rig.written == []
 
 
 class ForwardingBench:
