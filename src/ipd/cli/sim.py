@@ -110,7 +110,7 @@ def run(args: argparse.Namespace) -> int:
     from ipd.core.stair_geometry import InvalidStairs, StairParams
     from ipd.service.simulate import run_behavior
 
-    try:  # the simulator takes fractional inches; a recorded run's Set Behavior checks whole ones
+    try:  # the world takes fractional inches; the controller is commanded whole ones (closed_loop)
         params = StairParams.checked(args.rise, args.run, args.steps, args.heading)
     except InvalidStairs as exc:
         raise UsageError(str(exc)) from None
@@ -119,43 +119,40 @@ def run(args: argparse.Namespace) -> int:
     if args.video and not args.video.endswith((".gif", ".mp4")):
         raise UsageError(f"--video {args.video}: expected a .gif or .mp4 file")
     simulate = run_behavior
-    extra: dict = {"world": args.world, "stair_options": options}
+    kwargs: dict = {"trace": args.record, "world": args.world, "stair_options": options}
     recorder = None
-    if args.record:  # through the Controller, in the service's trace format (ipd.service.recording)
-        from ipd.cli.replay import sim_recorder
-
-        if args.video:
-            raise UsageError("--video and --record: one at a time")
-        simulate = sim_recorder(args.record)
     if args.foxglove:  # the same recorded climb, ticked in real time with the live Foxglove channels
         from ipd.cli.export import foxglove_simulator
 
         if args.world != "kinematic":
             raise UsageError("--foxglove runs the kinematic world only")
         simulate = foxglove_simulator(args.foxglove, args.record)
-        extra = {}
+        kwargs = {}
     if args.video:
         if args.foxglove:
             raise UsageError("--video and --foxglove: one at a time")
         recorder = video_recorder(args.world)
-        extra["observer"] = recorder
+        kwargs["observer"] = recorder
     from dataclasses import replace
 
     from ipd.core.profile import ANDROS
 
     profile = ANDROS if args.counter is None else replace(ANDROS, counter=args.counter)
-    summary = simulate(
-        args.direction,
-        params,
-        profile=profile,
-        seed=args.seed,
-        controller=args.controller,
-        disturbances=disturbances,
-        start_heading_deg=args.start_heading,
-        start_offset_in=args.start_offset,
-        max_time_s=args.max_time,
-        **extra,
-    )
+    try:
+        summary = simulate(
+            args.direction,
+            params,
+            profile=profile,
+            seed=args.seed,
+            controller=args.controller,
+            disturbances=disturbances,
+            start_heading_deg=args.start_heading,
+            start_offset_in=args.start_offset,
+            max_time_s=args.max_time,
+            **kwargs,
+        )
+    except OSError as exc:
+        raise UsageError(f"--record {args.record}: {exc.strerror or exc}") from None
     if recorder is not None:
         title = f"{args.direction} {args.steps} x {args.rise}/{args.run} in, {args.world} world"
         try:

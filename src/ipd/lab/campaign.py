@@ -3,24 +3,31 @@
 Run ``i`` of a campaign with seed ``S`` owns one integer, its *run seed*, derived from ``(S, i)`` with
 numpy's ``SeedSequence``. The run seed draws the scenario (:func:`draw_scenario`) and is also the
 simulator's seed, so a run is a pure function of it and one ``ipd sim`` command line reproduces it
-(:meth:`Scenario.command`). The campaign itself only fans the runs out to an executor (local processes
+(:meth:`Scenario.command`, ``--record`` included). A run is what the service does: the one closed loop
+(``ipd.service.closed_loop``) through the Controller, the behaviour started by a Set Behavior datagram
+that carries the rise and run in whole inches while the world keeps the drawn fractional ones. The
+campaign itself only fans the runs out to an executor (local processes
 or a Dask cluster), writes each run as one JSON line when it completes and summarises them
 (:func:`summarize`). Ranges and rates: docs/CAMPAIGN.md.
 """
 
 from __future__ import annotations
 
+import json
 import re
 import shlex
 from collections import Counter
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import Executor, as_completed
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from typing import IO, Any
 
 import numpy as np
 
+from ipd.core.profile import ANDROS
 from ipd.core.stair_geometry import StairParams
+from ipd.hardware.sim.noise import Disturbance, parse_disturbance
+from ipd.service import simulate
 
 RISE_IN = (6.0, 8.5)  # issue 8
 RUN_IN = (9.0, 12.0)  # issue 8
@@ -79,9 +86,7 @@ class Scenario:
             overhang_in=self.overhang_in, nosing_radius_in=self.nosing_radius_in, friction=self.friction
         )
 
-    def disturbances(self) -> list[Any]:
-        from ipd.hardware.sim.noise import parse_disturbance
-
+    def disturbances(self) -> list[Disturbance]:
         return [parse_disturbance(s) for s in self.slips]
 
     def command(self) -> str:
@@ -188,13 +193,8 @@ def failure_class(summary: dict[str, Any]) -> str:
 def run_one(scenario: Scenario) -> dict[str, Any]:
     """Run one scenario; the record written to runs.jsonl. Never raises: a crash is a run with
     ``result`` "ERROR" and the exception as its reason."""
-    from dataclasses import replace
-
-    from ipd.core.profile import ANDROS
-    from ipd.service.simulate import run_behavior
-
     try:
-        summary = run_behavior(
+        summary = simulate.run_behavior(
             scenario.direction,
             scenario.params(),
             profile=replace(ANDROS, counter=scenario.counter),
@@ -229,8 +229,6 @@ def run_campaign(
 ) -> list[dict[str, Any]]:
     """Submit every scenario to ``executor``; write each record to ``out`` as one flushed JSON line
     as it completes; return the records sorted by run index."""
-    import json
-
     futures = [executor.submit(run_one, s) for s in scenarios]
     records = []
     for fut in as_completed(futures):

@@ -50,7 +50,7 @@ class SideViewRecorder:
     _next_t: float = 0.0
 
     def __call__(self, tick: Any) -> None:
-        self.sample(tick.robot, tick.t, getattr(tick.runner, "stage_name", ""))
+        self.sample(tick.robot, tick.t, getattr(tick, "stage_name", ""))
 
     def sample(self, robot: Any, t: float, label: str = "") -> None:
         if t + 1e-9 < self._next_t:
