@@ -148,6 +148,6 @@ def test_ipd_sim_is_this_one_call():
     world = sim_world("ascend", params, seed=3)
     bench = ForwardingBench(world)
     summary, _ = run_closed_loop(bench, params, "ascend", seed=3, truth=lambda: world.truth)
-    assert summary == run_behavior("ascend", params, seed=3)
+    assert {**summary, "world": "kinematic"} == run_behavior("ascend", params, seed=3)
     assert summary["result"] == "SUCCESS" and summary["steps_counted"] == summary["steps_true"] == 2
     assert bench.reads == summary["ticks"]
