@@ -17,12 +17,17 @@ from jaus_codec.codec import decode, pack
 from jaus_codec.framing import unwrap
 from jaus_codec.jsonform import from_json, to_json
 
+DESCRIPTION = (
+    "Decode JAUS messages (hex, an OPC JAUS01.0 prefix accepted) to JSON lines, or encode JSON lines "
+    'to hex. A line that fails prints {"error": ...} in its place and the exit code is 2.'
+)
+
 
 def decode_line(text: str) -> str:
     data = bytes.fromhex(text.strip())
     _framing, message = unwrap(data)
     header, decoded = decode(message)
-    return json.dumps(to_json(header, decoded))
+    return json.dumps(to_json(header, decoded), allow_nan=False)  # NaN is not JSON: an error line
 
 
 def encode_line(text: str) -> str:
@@ -38,7 +43,7 @@ def _run(lines: Iterable[str], handle) -> int:
         try:
             out = handle(line)
         except Exception as exc:  # every failure becomes one error line, never a traceback
-            out = json.dumps({"error": f"{type(exc).__name__}: {exc}"})
+            out = json.dumps({"error": f"{type(exc).__name__}: {' '.join(str(exc).split())}"})
             status = 2
         sys.stdout.write(out + "\n")
     sys.stdout.flush()
@@ -46,7 +51,7 @@ def _run(lines: Iterable[str], handle) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m jaus_codec", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m jaus_codec", description=DESCRIPTION)
     verbs = parser.add_subparsers(dest="verb", required=True)
     dec = verbs.add_parser("decode", help="hex JAUS messages -> JSON lines")
     dec.add_argument("hex", nargs="*", help="messages as hex (none: read one a line from stdin)")

@@ -2,10 +2,15 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Literal
 
 from ipd.core.ir_model import IRNoise
+
+# A slide down the flight longer than the longest staircase the IPD takes (200 steps, the Set
+# Behavior check in ipd.service.controller) would leave the stairs.
+MAX_SLIDE_STEPS = 200.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -95,10 +100,16 @@ def parse_disturbance(spec: str) -> YawSlip | LinearSlip:
         raise ValueError(
             f"bad --slip {spec!r}: expected yaw:STEP:DEG, back:STEP:STEPS or KIND@T:AMOUNT"
         ) from None
+    if not math.isfinite(value) or (at_t is not None and not (math.isfinite(at_t) and at_t >= 0)):
+        raise ValueError(f"bad --slip {spec!r}: T must be a finite time >= 0 s and the amount finite")
+    if at_step is not None and at_step < 1:
+        raise ValueError(f"bad --slip {spec!r}: STEP is a nosing, 1 or more")
     if kind == "yaw":
+        if abs(value) > 180.0:  # a kick of more than half a turn is the other way round
+            raise ValueError(f"bad --slip {spec!r}: DEG must be -180..180")
         return YawSlip(value, at_t=at_t, at_step=at_step)
     if kind == "back":
-        if value <= 0:
-            raise ValueError(f"bad --slip {spec!r}: STEPS must be positive")
+        if not 0 < value <= MAX_SLIDE_STEPS:
+            raise ValueError(f"bad --slip {spec!r}: STEPS must be more than 0 and at most {MAX_SLIDE_STEPS}")
         return LinearSlip(value, at_t=at_t, at_step=at_step)
     raise ValueError(f"bad --slip {spec!r}: kind must be 'yaw' or 'back'")

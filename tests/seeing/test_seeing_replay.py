@@ -61,15 +61,28 @@ def test_an_edited_output_is_reported_too(ascent_trace, tmp_path):
     assert [d["what"] for d in report.first_difference["differences"]] == ["command.linear_x_pct"]
 
 
-def test_truncated_trace_gives_one_line_with_the_line_number(ascent_trace, tmp_path):
-    text = ascent_trace.read_text()
-    lines = text.splitlines(keepends=True)
+def test_a_cut_last_line_is_dropped_and_said_and_the_rest_replays(ascent_trace, tmp_path):
+    """A crash, a full disk or SIGKILL mid-write cuts the last line: every complete tick replays."""
+    lines = ascent_trace.read_text().splitlines(keepends=True)
     cut = tmp_path / "cut.jsonl"
     cut.write_text("".join(lines[:40]) + lines[40][: len(lines[40]) // 2])
+    done = ipd("replay", str(cut), "--json")
+    assert done.returncode == 0, done.stderr
+    assert json.loads(done.stdout)["identical"] is True
+    ticks = sum('"kind":"tick"' in line for line in lines[:40])
+    assert json.loads(done.stdout)["ticks"] == ticks
+    assert done.stderr.count("\n") == 1 and "Traceback" not in done.stderr
+    assert "cut.jsonl:41: dropped the last line" in done.stderr
+
+
+def test_a_cut_line_in_the_middle_is_an_error_naming_its_line(ascent_trace, tmp_path):
+    lines = ascent_trace.read_text().splitlines(keepends=True)
+    cut = tmp_path / "cut.jsonl"
+    cut.write_text("".join(lines[:40]) + lines[40][: len(lines[40]) // 2] + "\n" + "".join(lines[41:]))
     done = ipd("replay", str(cut))
     assert done.returncode == 2
     assert done.stderr.count("\n") == 1 and "Traceback" not in done.stderr
-    assert "cut.jsonl:41" in done.stderr
+    assert "cut.jsonl:41: not a JSON line" in done.stderr
 
 
 @pytest.mark.parametrize(

@@ -164,6 +164,12 @@ def test_malformed_and_unknown_datagrams_are_dropped_while_the_climb_goes_on(tmp
     assert done["result"] == "SUCCESS"
     counters = ticks[-1]["counters"]
     assert counters["unknown"] == 2 * rounds
-    assert counters["unroutable"] == 2 * rounds
-    assert counters["malformed"] == 2 * rounds * 5  # the first five, raw and in OPC framing
-    assert counters["datagrams"] >= 2 * rounds * len(junk)
+    # Malformed and unroutable ones are dropped before the tick: counted in each tick's inbound_dropped.
+    dropped = {
+        why: sum(t.get("inbound_dropped", {}).get(why, 0) for t in ticks)
+        for why in ("malformed", "unroutable")
+    }
+    assert dropped["unroutable"] == 2 * rounds and "unroutable" not in counters
+    assert dropped["malformed"] == 2 * rounds * 5  # the first five, raw and in OPC framing
+    assert "malformed" not in counters
+    assert counters["datagrams"] + sum(dropped.values()) >= 2 * rounds * len(junk)

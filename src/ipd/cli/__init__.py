@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+from typing import NoReturn
 
 # verb -> (module in ipd.cli, one-line help)
 VERBS: dict[str, tuple[str, str]] = {
@@ -31,30 +32,46 @@ class UsageError(Exception):
 
 
 def parse_stairs(text: str, *, whole_inches: bool = False):
-    """``RISE,RUN,STEPS,HEADING`` (in, in, count, deg), the form every verb's ``--stairs`` takes,
-    checked by ``StairParams.checked`` (with ``whole_inches`` where it becomes a Set Behavior)."""
-    from ipd.core.stair_geometry import InvalidStairs, StairParams
+    """``RISE,RUN,STEPS,HEADING`` -> StairParams (``ipd.cli.args.stairs``, checked by
+    ``StairParams.checked``, with ``whole_inches`` where it becomes a Set Behavior), as a usage error."""
+    from ipd.cli.args import ArgError, stairs, whole_inch_stairs
 
-    parts = text.split(",")
-    if len(parts) != 4:
-        raise UsageError(f"--stairs wants RISE,RUN,STEPS,HEADING, got {text!r}")
     try:
-        rise, run, steps, heading = (float(p) for p in parts)
-    except ValueError:
-        raise UsageError(f"--stairs wants numbers, got {text!r}") from None
+        return (whole_inch_stairs if whole_inches else stairs)(text)
+    except ArgError as exc:
+        raise UsageError(f"--stairs {exc}") from None
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse with the one-line error every verb gives: ``ipd VERB: what is wrong``, exit 2."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: {' '.join(message.split())} (see {self.prog} --help)\n")
+
+
+def load_trace_file(verb: str, path: str):
+    """A recorded trace for ``verb`` (replay, dot, plot): a bad one is a one-line usage error; what
+    reading left out (a last line cut short by a crash, a full disk or a kill) is said on stderr."""
+    from ipd.observe.replay import load_trace
+    from ipd.service.trace import TraceError
+
     try:
-        return StairParams.checked(rise, run, steps, heading, whole_inches=whole_inches)
-    except InvalidStairs as exc:
-        raise UsageError(f"--stairs {text}: {exc}") from None
+        trace = load_trace(path)
+    except TraceError as exc:
+        raise UsageError(str(exc)) from None
+    for note in trace.dropped:
+        print(f"ipd {verb}: {note}", file=sys.stderr)
+    return trace
 
 
 def _load(module: str):
     return importlib.import_module(f"ipd.cli.{module}")
 
 
-def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
-    parser = argparse.ArgumentParser(
+def parse(argv: list[str]) -> argparse.Namespace:
+    """The arguments of ``ipd VERB ...``, every value checked (``ipd.cli.args``); a bad one exits 2
+    with one line (SystemExit), as ``--help`` exits 0."""
+    parser = Parser(
         prog="ipd",
         description="The Intelligent Primitive Driver: JAUS component 99, assisted stair climbing.",
         epilog="'ipd VERB --help' lists a verb's options.",
@@ -70,12 +87,20 @@ def main(argv: list[str] | None = None) -> int:
             except ModuleNotFoundError as exc:  # a verb not built yet
                 if exc.name != f"ipd.cli.{module}":
                     raise
-                print(f"ipd: '{verb}' is not available in this build", file=sys.stderr)
-                return 2
+                parser.exit(2, f"ipd: '{verb}' is not available in this build\n")
     args = parser.parse_args(argv)
     if args.verb is None:
         parser.print_help()
-        return 2
+        parser.exit(2)
+    return args
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    try:
+        args = parse(argv)
+    except SystemExit as exc:
+        return int(exc.code or 0) if not isinstance(exc.code, str) else 2
     try:
         return int(_load(args._module).run(args) or 0)
     except UsageError as exc:

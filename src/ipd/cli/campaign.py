@@ -19,25 +19,33 @@ from contextlib import contextmanager
 from typing import Any
 
 from ipd.cli import UsageError
+from ipd.cli import args as kinds
+from ipd.cli.args import output_folder
 
+DEFAULT_OUT = "out/campaign"  # created with its parent; a folder given with --out needs its parent
 _DASK = re.compile(r"^dask://([A-Za-z0-9_.\-]+|\[[0-9a-fA-F:]+\]):(\d{1,5})$")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from ipd.lab.campaign import DEFAULT_SLIP_RATE
 
-    parser.add_argument("--runs", type=int, required=True, help="number of runs")
-    parser.add_argument("--seed", type=int, required=True, help="campaign seed (>= 0)")
+    parser.add_argument("--runs", type=kinds.count, required=True, help="number of runs")
+    parser.add_argument("--seed", type=kinds.seed, required=True, help="campaign seed (>= 0)")
     parser.add_argument(
-        "--workers", type=int, default=os.cpu_count() or 1, help="local worker processes (default: CPUs)"
+        "--workers",
+        type=kinds.count,
+        default=os.cpu_count() or 1,
+        help="local worker processes (default: CPUs)",
     )
-    parser.add_argument("--out", default="out/campaign", metavar="DIR", help="output folder")
+    parser.add_argument(
+        "--out", default=DEFAULT_OUT, metavar="DIR", help=f"output folder (default {DEFAULT_OUT})"
+    )
     parser.add_argument(
         "--executor", default="local", metavar="local|dask://HOST:PORT",
         help="local processes (default) or a Dask distributed scheduler",
     )  # fmt: skip
     parser.add_argument(
-        "--slip-rate", type=float, default=DEFAULT_SLIP_RATE, metavar="P",
+        "--slip-rate", type=kinds.probability, default=DEFAULT_SLIP_RATE, metavar="P",
         help=f"per run, chance of a yaw slip and, independently, of a slide down the flight "
         f"(default {DEFAULT_SLIP_RATE})",
     )  # fmt: skip
@@ -49,7 +57,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )  # fmt: skip
     parser.add_argument(
         "--connect-timeout",
-        type=float,
+        type=kinds.duration_s,
         default=10.0,
         metavar="S",
         help="dask: give up reaching the scheduler",
@@ -69,8 +77,6 @@ def _check(args: argparse.Namespace) -> None:
         raise UsageError(f"bad --executor {args.executor!r}: expected 'local' or dask://HOST:PORT")
     if not args.connect_timeout > 0:
         raise UsageError(f"--connect-timeout must be positive, not {args.connect_timeout}")
-    if os.path.exists(args.out) and not os.path.isdir(args.out):
-        raise UsageError(f"--out {args.out}: exists and is not a folder")
 
 
 @contextmanager
@@ -143,23 +149,41 @@ def run(args: argparse.Namespace) -> int:
     from ipd.lab import campaign
 
     _check(args)
-    os.makedirs(args.out, exist_ok=True)
+    try:
+        if args.out == DEFAULT_OUT:
+            os.makedirs(os.path.dirname(DEFAULT_OUT), exist_ok=True)
+        os.makedirs(output_folder(args.out), exist_ok=True)
+    except OSError as exc:
+        raise UsageError(f"--out {args.out}: {exc.strerror or exc}") from None
     runs_path = os.path.join(args.out, "runs.jsonl")
     scenarios = [
         campaign.draw_scenario(args.seed, i, args.slip_rate, args.controller, args.counter, args.world)
         for i in range(args.runs)
     ]
+    summary_path = os.path.join(args.out, "summary.json")
     t0 = time.monotonic()
-    try:
-        out = open(runs_path, "w", encoding="utf-8")  # noqa: SIM115 - closed below, written as runs finish
-    except OSError as exc:
-        raise UsageError(f"--out {args.out}: {exc.strerror or exc}") from None
-    with (
-        out,
-        _executor(args.executor, args.workers, args.connect_timeout) as pool,
-        _progress(args.runs) as on_done,
-    ):
-        records = campaign.run_campaign(scenarios, pool, out, on_done)
+    finished: list[dict[str, Any]] = []  # what completed, for the summary of an interrupted campaign
+    interrupted = False
+    # The executor first: a campaign that cannot start (no scheduler) leaves the last one's files as
+    # they were. Once it runs, the old summary goes with the runs.jsonl it summed up.
+    with _executor(args.executor, args.workers, args.connect_timeout) as pool, _progress(args.runs) as bar:
+        try:
+            out = open(runs_path, "w", encoding="utf-8")  # noqa: SIM115 - closed below, written as runs finish
+            if os.path.exists(summary_path):
+                os.unlink(summary_path)
+        except OSError as exc:
+            raise UsageError(f"--out {args.out}: {exc.strerror or exc}") from None
+
+        def on_done(rec: dict[str, Any]) -> None:
+            finished.append(rec)
+            bar(rec)
+
+        with out:
+            try:
+                records = campaign.run_campaign(scenarios, pool, out, on_done)
+            except KeyboardInterrupt:
+                interrupted = True
+                records = sorted(finished, key=lambda r: r["run"])
     wall = time.monotonic() - t0
     config = {
         "seed": args.seed,
@@ -193,10 +217,17 @@ def run(args: argparse.Namespace) -> int:
     }
     summary = campaign.summarize(records, config)
     summary["wall_time_s"] = round(wall, 2)
-    summary_path = os.path.join(args.out, "summary.json")
+    if interrupted:
+        summary["interrupted"] = {"finished": len(records), "of": args.runs}
     with open(summary_path, "w", encoding="utf-8") as f:
         json.dump(summary, f, indent=2)
         f.write("\n")
+    if interrupted:
+        print(
+            f"interrupted: {len(records)} of {args.runs} runs finished; their summary is in {summary_path}",
+            file=sys.stderr,
+        )
+        return 130
     print(
         f"{summary['runs']} runs, {summary['successes']} successes ({100 * summary['success_rate']:.1f} %), "
         f"{len(summary['failure_classes'])} failure classes, {wall:.1f} s wall; {summary_path}"

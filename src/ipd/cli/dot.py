@@ -11,26 +11,29 @@ import argparse
 import sys
 import urllib.error
 import urllib.request
-from pathlib import Path
 from typing import Any
 
 from ipd.cli import UsageError
+from ipd.cli import args as kinds
+from ipd.cli.args import output_file
 
 DEFAULT_STAIRS = "7,11,5,0"
+DOT_FORMATS = ("dot", "svg", "png")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--trace", metavar="FILE", help="a recorded trace (ipd run/sim --record)")
     when = p.add_mutually_exclusive_group()
-    when.add_argument("--tick", type=int, metavar="N", help="the trace's tick N (default: the last)")
+    when.add_argument("--tick", type=kinds.tick, metavar="N", help="the trace's tick N (default: the last)")
     when.add_argument(
-        "--at", type=float, metavar="SECONDS", help="the trace's last tick at or before SECONDS"
+        "--at", type=kinds.time_s, metavar="SECONDS", help="the trace's last tick at or before SECONDS"
     )
     p.add_argument("--live", metavar="HOST:PORT", help="the running service's status page (its /tree.dot)")
     p.add_argument("--behavior", choices=("ascend", "descend"), help="the bare tree of a behaviour")
     p.add_argument(
         "--stairs",
         metavar="RISE,RUN,STEPS,HEADING",
+        type=kinds.stairs,
         default=DEFAULT_STAIRS,
         help=f"stairs for --behavior (in, in, count, deg); default {DEFAULT_STAIRS}",
     )
@@ -39,26 +42,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("-o", "--output", metavar="FILE", help="write here (default stdout)")
     p.add_argument(
-        "--format", choices=("dot", "svg", "png"), default=None, help="default: from -o's suffix, else dot"
+        "--format", choices=DOT_FORMATS, default=None, help="default: from -o's suffix (stdout: dot)"
     )
 
 
-def _format(args: argparse.Namespace) -> str:
-    if args.format:
-        return args.format
-    suffix = Path(args.output).suffix.lower().lstrip(".") if args.output else ""
-    return suffix if suffix in ("svg", "png") else "dot"
-
-
 def _from_trace(args: argparse.Namespace) -> str:
+    from ipd.cli import load_trace_file
     from ipd.observe.dot import legend_title, tree_dot
-    from ipd.observe.replay import load_trace
-    from ipd.service.trace import TraceError
 
-    try:
-        trace = load_trace(args.trace)
-    except TraceError as exc:
-        raise UsageError(str(exc)) from None
+    trace = load_trace_file("dot", args.trace)
     ticks = trace.ticks
     if args.tick is not None:
         chosen = [t for t in ticks if t.tick == args.tick]
@@ -87,10 +79,9 @@ def _from_live(address: str) -> str:
 
 
 def _bare(args: argparse.Namespace) -> str:
-    from ipd.cli import parse_stairs
     from ipd.observe.dot import bare_rows, tree_dot
 
-    params = parse_stairs(args.stairs)
+    params = args.stairs
     rows = bare_rows(args.behavior, params, controller=args.controller)
     title = f"Set Behavior {1 if args.behavior == 'ascend' else 2}: {args.behavior} (structure)"
     return tree_dot(rows, title=title)
@@ -104,22 +95,24 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError("give exactly one of --trace FILE, --live HOST:PORT or --behavior ascend|descend")
     if (args.tick is not None or args.at is not None) and not args.trace:
         raise UsageError("--tick and --at choose a tick of --trace FILE")
+    output, fmt = (
+        output_file(args.output, DOT_FORMATS, args.format) if args.output else (None, args.format or "dot")
+    )
     if args.trace:
         text = _from_trace(args)
     elif args.live:
         text = _from_live(args.live)
     else:
         text = _bare(args)
-    fmt = _format(args)
     try:
         data = render(text, fmt)
     except GraphvizMissing as exc:
         raise UsageError(str(exc)) from None
     except RuntimeError as exc:
         raise UsageError(str(exc)) from None
-    if args.output:
+    if output is not None:
         try:
-            Path(args.output).write_bytes(data)
+            output.write_bytes(data)
         except OSError as exc:
             raise UsageError(f"-o {args.output}: {exc.strerror or exc}") from None
     elif fmt == "png":

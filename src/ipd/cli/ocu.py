@@ -8,7 +8,8 @@ from __future__ import annotations
 
 import argparse
 
-from ipd.cli import UsageError, parse_stairs
+from ipd.cli import UsageError
+from ipd.cli import args as kinds
 
 DEFAULT_STAIRS = "7,11,12,0"
 
@@ -27,15 +28,20 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     page.add_argument("--no-http", action="store_true", help="JAUS only: no tree view")
     p.add_argument("--from", dest="source", default="2.1.40.1", metavar="S.N.C.I", help="our JAUS address")
     p.add_argument("--node", default="1.1.1", metavar="SUBSYSTEM.NODE.INSTANCE", help="the robot's node")
-    p.add_argument("--authority", type=int, default=6, help="authority code for Request Component Control")
-    p.add_argument("--timeout", type=float, default=2.0, help="seconds to wait for a reply")
+    p.add_argument(
+        "--authority", type=kinds.byte, default=6, help="authority code for Request Component Control"
+    )
+    p.add_argument("--timeout", type=kinds.duration_s, default=2.0, help="seconds to wait for a reply")
     p.add_argument(
         "--stairs",
         metavar="RISE,RUN,STEPS,HEADING",
+        type=kinds.whole_inch_stairs,
         default=DEFAULT_STAIRS,
         help=f"Set Behavior parameters for the ascend/descend keys; default {DEFAULT_STAIRS}",
     )
-    p.add_argument("--poll", type=float, default=0.5, help="seconds between two polls of the robot")
+    p.add_argument(
+        "--poll", type=kinds.duration_s, default=0.5, help="seconds between two polls of the robot"
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -56,11 +62,7 @@ def run(args: argparse.Namespace) -> int:
             url = f"http://{f'[{h_host}]' if ':' in h_host else h_host}:{h_port}/status"
     except ValueError as exc:
         raise UsageError(str(exc)) from None
-    if not 0 <= args.authority <= 255:
-        raise UsageError("--authority must be 0..255")
-    if not args.poll > 0:
-        raise UsageError("--poll must be positive")
-    stairs = parse_stairs(args.stairs, whole_inches=True)  # sent as Set Behavior: whole inches
+    stairs = args.stairs  # ipd.cli.args.whole_inch_stairs: sent as Set Behavior, whole inches
     try:
         client = OcuClient((host, port), source, node, args.authority, "opc", args.timeout)  # type: ignore[arg-type]
     except OSError as exc:

@@ -6,14 +6,22 @@ from __future__ import annotations
 import argparse
 
 from ipd.cli import UsageError
+from ipd.cli import args as kinds
+from ipd.cli.args import output_file
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("trace", metavar="TRACE", help="a trace (ipd run/sim --record)")
     p.add_argument("-o", "--output", metavar="FILE.png", required=True, help="the picture to write")
-    p.add_argument("--from", dest="t_from", type=float, metavar="SECONDS", help="start of the time axis")
-    p.add_argument("--until", type=float, metavar="SECONDS", help="end of the time axis")
-    p.add_argument("--dpi", type=int, default=90)
+    p.add_argument("--format", choices=PLOT_FORMATS, default=None, help="default: from -o's suffix")
+    p.add_argument(
+        "--from", dest="t_from", type=kinds.time_s, metavar="SECONDS", help="start of the time axis"
+    )
+    p.add_argument("--until", type=kinds.time_s, metavar="SECONDS", help="end of the time axis")
+    p.add_argument("--dpi", type=kinds.dpi, default=90)
+
+
+PLOT_FORMATS = ("png", "svg", "pdf")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -21,12 +29,14 @@ def run(args: argparse.Namespace) -> int:
         import matplotlib  # noqa: F401
     except ModuleNotFoundError:
         raise UsageError("plot needs matplotlib: pip install 'ipd[plot]'") from None
+    from ipd.cli import load_trace_file
     from ipd.observe.plot import plot_trace
-    from ipd.observe.replay import load_trace, profile_of
+    from ipd.observe.replay import profile_of
     from ipd.service.trace import TraceError
 
+    output, fmt = output_file(args.output, PLOT_FORMATS, args.format)
+    trace = load_trace_file("plot", args.trace)
     try:
-        trace = load_trace(args.trace)
         profile = profile_of(trace.header)
     except TraceError as exc:
         raise UsageError(str(exc)) from None
@@ -46,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
         else ""
     )
     try:
-        plot_trace(lines, args.output, profile=profile, title=title, dpi=args.dpi)
+        plot_trace(lines, output, profile=profile, title=title, dpi=args.dpi, fmt=fmt)
     except (OSError, ValueError) as exc:
         raise UsageError(f"-o {args.output}: {exc}") from None
     return 0

@@ -14,12 +14,13 @@ import sys
 from collections.abc import Callable, Iterator
 from typing import Any
 
-from ipd.cli import UsageError, parse_stairs
+from ipd.cli import UsageError
+from ipd.cli import args as kinds
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("trace", metavar="TRACE", help="a trace (ipd run/sim --record), or a raw sensor log")
-    p.add_argument("--until", type=float, metavar="SECONDS", help="stop after the tick at this time")
+    p.add_argument("--until", type=kinds.time_s, metavar="SECONDS", help="stop after the tick at this time")
     p.add_argument(
         "--compare",
         action=argparse.BooleanOptionalAction,
@@ -27,7 +28,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="compare every tick's outputs and tree statuses with the recording (default on)",
     )
     p.add_argument("--behavior", choices=("ascend", "descend"), help="raw sensor logs: the behaviour to run")
-    p.add_argument("--stairs", metavar="RISE,RUN,STEPS,HEADING", help="raw sensor logs: the stairs commanded")
+    p.add_argument(
+        "--stairs",
+        type=kinds.stairs,
+        metavar="RISE,RUN,STEPS,HEADING",
+        help="raw sensor logs: the stairs commanded",
+    )
     p.add_argument(
         "--controller", choices=("thesis", "predictive"), default="predictive", help="raw logs only"
     )
@@ -86,19 +92,28 @@ def _text_difference(first: dict[str, Any]) -> str:
 
 
 def _replay_trace(args: argparse.Namespace) -> int:
-    from ipd.observe.replay import load_trace, replay_trace
+    from ipd.cli import load_trace_file
+    from ipd.observe.replay import replay_trace
     from ipd.service.trace import TraceError
 
     if args.behavior or args.stairs or args.record:
         raise UsageError("--behavior, --stairs and --record are for raw sensor logs; a trace carries its own")
+    trace = load_trace_file("replay", args.trace)
+    first = trace.ticks[0].tick
+    if first != 0 or trace.header.get("part", 0) != 0:
+        # Rotation deleted the head: the controller's state at tick K is nowhere in the trace, so
+        # re-executing from there could only report false differences.
+        raise UsageError(
+            f"{args.trace}: the trace starts at tick {first} (rotation deleted the parts before it); "
+            "replay needs the first state, tick 0"
+        )
     try:
-        trace = load_trace(args.trace)
         with progress_bar(_show_progress(args), len(trace.ticks), "replay") as advance:
             report = replay_trace(trace, until=args.until, compare=args.compare, progress=advance)
     except TraceError as exc:
         raise UsageError(str(exc)) from None
     if args.json:
-        print(json.dumps(report.as_json()))
+        print(json.dumps(report.as_json(), allow_nan=False))
     elif report.first_difference is not None:
         print(_text_difference(report.first_difference))
     else:
@@ -117,7 +132,9 @@ def _replay_raw(args: argparse.Namespace) -> int:
 
     if not (args.behavior and args.stairs):
         raise UsageError(f"{args.trace} is a raw sensor log: give --behavior ascend|descend and --stairs")
-    params = parse_stairs(args.stairs)
+    params = args.stairs
+    if args.record:
+        kinds.output_file(args.record, kinds.TRACE_FORMATS, flag="--record")
     try:
         frames = load_raw_log(args.trace)
         with progress_bar(_show_progress(args), len(frames), "replay") as advance:
@@ -137,7 +154,7 @@ def _replay_raw(args: argparse.Namespace) -> int:
         raise UsageError(f"--record {args.record}: {exc.strerror or exc}") from None
     out = result.as_json()
     if args.json:
-        print(json.dumps(out))
+        print(json.dumps(out, allow_nan=False))
     else:
         print(
             f"{args.behavior} over {result.ticks} logged ticks (to {result.t_end:.2f} s): "
@@ -148,7 +165,9 @@ def _replay_raw(args: argparse.Namespace) -> int:
             print(f"  {stage['t']:8.2f} s  stage {stage['stage']}: {stage['name']}")
         for why in result.refused:
             print(f"  refused: {why}")
-    return 0
+    # Like ``ipd sim``: 0 only when the behaviour succeeded (a failure, a refusal, or a log that ends
+    # before the behaviour does, is 1).
+    return 0 if out["result"] == "SUCCESS" else 1
 
 
 def run(args: argparse.Namespace) -> int:

@@ -15,13 +15,20 @@ from __future__ import annotations
 import argparse
 import asyncio
 import sys
-from pathlib import Path
 from typing import Any
 
-from ipd.cli import UsageError, parse_stairs
+from ipd.cli import UsageError
+from ipd.cli import args as kinds
+from ipd.cli.args import TRACE_FORMATS, output_file
 from ipd.service.config import ConfigError, ServiceConfig, load_config, parse_host_port
 
 DEFAULT_STAIRS = "7,11,12,0"
+# A part must hold its header, a repeat of the running tree and some ticks: a tick line is about
+# 1.4 KB (docs/trace_format.md), a tree line a few KB; 64 KiB keeps ~40 ticks (2 s) a part.
+TRACE_MIN_BYTES = 64 * 1024
+# The simulation's speed factor: 1000x real time is a 50 us period, about the tick's own compute
+# time (docs/PERFORMANCE.md); beyond that the loop only runs behind.
+SPEED_MAX = 1000.0
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -29,6 +36,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--stairs",
         metavar="RISE,RUN,STEPS,HEADING",
+        type=kinds.stairs,
         default=DEFAULT_STAIRS,
         help=f"the simulated staircase: rise and run (in), steps, heading (deg); default {DEFAULT_STAIRS}",
     )
@@ -38,7 +46,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default="bottom",
         help="simulated robot at the foot of the flight (to ascend) or on the top landing (to descend)",
     )
-    p.add_argument("--seed", type=int, default=0, help="seed of the simulated sensors")
+    p.add_argument("--seed", type=kinds.seed, default=0, help="seed of the simulated sensors")
     p.add_argument(
         "--world", choices=("kinematic", "physics"), default="kinematic",
         help="the simulated world: kinematic, or world B on MuJoCo (docs/physics_world.md)",
@@ -46,10 +54,21 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--record", metavar="FILE", help="write a trace of every tick (JSON lines, docs/trace_format.md)"
     )
-    p.add_argument("--trace-max-bytes", type=int, default=None, help="rotate the trace at this size")
+    p.add_argument(
+        "--overwrite", action="store_true", help="replace a trace already at --record FILE (default: refuse)"
+    )
+    p.add_argument(
+        "--trace-max-bytes",
+        type=kinds.integer(TRACE_MIN_BYTES),
+        default=None,
+        help=f"rotate the trace at this size (at least {TRACE_MIN_BYTES})",
+    )
     p.add_argument("--bind", metavar="HOST:PORT", default=None, help="UDP address (default 127.0.0.1:3794)")
     p.add_argument(
-        "--speed", type=float, default=1.0, help="simulation only: run the 20 Hz loop N times faster"
+        "--speed",
+        type=kinds.real(0.0, SPEED_MAX, lo_open=True),
+        default=1.0,
+        help="simulation only: run the 20 Hz loop N times faster",
     )
     p.add_argument(
         "--controller", choices=("thesis", "predictive"), default="predictive", help="halt controller"
@@ -61,6 +80,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--dropout",
         action="append",
         default=[],
+        type=kinds.dropout,
         metavar="DEVICE@START+SECONDS",
         help="simulation only: a sensor (ir, dwt, compass) goes silent at START for SECONDS (repeatable)",
     )
@@ -79,7 +99,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--foxglove", metavar="HOST:PORT", default=None, help="live Foxglove WebSocket (docs/foxglove.md)"
     )
-    p.add_argument("--max-ticks", type=int, default=None, help=argparse.SUPPRESS)
+    p.add_argument("--max-ticks", type=kinds.tick, default=None, help=argparse.SUPPRESS)
 
 
 def _is_loopback(host: str) -> bool:
@@ -90,24 +110,6 @@ def _is_loopback(host: str) -> bool:
         return ipaddress.ip_address(host).is_loopback
     except ValueError:
         return host == "localhost"
-
-
-def _dropouts(specs: list[str]) -> list[Any]:
-    from ipd.hardware.sim import SensorDropout
-
-    out = []
-    for spec in specs:
-        try:
-            device, rest = spec.split("@")
-            start, duration = rest.split("+")
-            if device not in ("ir", "dwt", "compass"):
-                raise ValueError
-            out.append(SensorDropout(device, float(start), float(duration)))  # type: ignore[arg-type]
-        except ValueError:
-            raise UsageError(
-                f"--dropout wants DEVICE@START+SECONDS (ir, dwt, compass), got {spec!r}"
-            ) from None
-    return out
 
 
 def _real_hardware(config: ServiceConfig) -> Any:
@@ -126,8 +128,8 @@ def run(args: argparse.Namespace) -> int:
     from ipd.service.controller import Controller
     from ipd.service.discovery import DiscoveryConfig, Identity, parse_peers
     from ipd.service.node import IPD
-    from ipd.service.server import Service, ServiceOptions, configure_logging
-    from ipd.service.trace import DEFAULT_MAX_BYTES, TraceWriter
+    from ipd.service.server import Service, ServiceOptions, StartError, configure_logging
+    from ipd.service.trace import DEFAULT_MAX_BYTES, TraceWriter, trace_parts
     from jaus_codec import Address
 
     config: ServiceConfig | None = None
@@ -143,8 +145,6 @@ def run(args: argparse.Namespace) -> int:
         host, port = parse_host_port(bind)
     except ValueError as exc:
         raise UsageError(f"--bind: {exc}") from None
-    if args.speed <= 0:
-        raise UsageError("--speed must be positive")
     http_bind = None
     if not args.no_http:
         try:
@@ -156,7 +156,7 @@ def run(args: argparse.Namespace) -> int:
     if config is None:
         from ipd.hardware.sim import make_world
 
-        params = parse_stairs(args.stairs)
+        params = args.stairs
         direction = "ascend" if args.start == "bottom" else "descend"
         hardware: Any = make_world(
             args.world,
@@ -164,7 +164,7 @@ def run(args: argparse.Namespace) -> int:
             direction,
             profile=profile,
             seed=args.seed,
-            disturbances=_dropouts(args.dropout),
+            disturbances=[d for _, d in args.dropout],
         )
         world: dict[str, Any] = {
             "hardware": "sim",
@@ -173,7 +173,7 @@ def run(args: argparse.Namespace) -> int:
             "stair_heading_deg": params.heading_deg,
             "start": args.start,
             "seed": args.seed,
-            "dropouts": args.dropout,
+            "dropouts": [spec for spec, _ in args.dropout],
         }
     else:
         if args.dropout or args.speed != 1.0 or args.world != "kinematic":
@@ -218,8 +218,14 @@ def run(args: argparse.Namespace) -> int:
     record = args.record or (config.trace_path if config else None)
     if record:
         max_bytes = args.trace_max_bytes or (config.trace_max_bytes if config else None) or DEFAULT_MAX_BYTES
+        flag = "--record" if args.record else f"{args.config}: trace.path"
+        output_file(record, TRACE_FORMATS, flag=flag)
+        if not args.overwrite and (taken := [p for p in trace_parts(record) if p.exists()]):
+            raise UsageError(
+                f"{flag} {record}: {taken[-1]} exists (a trace of an earlier or a running service); "
+                "give --overwrite to replace it, or another file"
+            )
         try:
-            Path(record).parent.mkdir(parents=True, exist_ok=True)
             trace = TraceWriter(
                 record,
                 header={
@@ -233,9 +239,11 @@ def run(args: argparse.Namespace) -> int:
                     **world,
                 },
                 max_bytes=max_bytes,
+                overwrite=args.overwrite,
+                deferred=True,  # opened by the service once its sockets are bound
             )
         except OSError as exc:
-            raise UsageError(f"--record {record}: {exc.strerror}") from None
+            raise UsageError(f"{flag} {record}: {exc.strerror}") from None
 
     options = ServiceOptions(
         host=host,
@@ -256,10 +264,8 @@ def run(args: argparse.Namespace) -> int:
         service.http = StatusServer(ServiceStatus(service), *http_bind, required=args.http is not None)
     try:
         asyncio.run(service.run())
-    except StatusBindError as exc:
+    except (StatusBindError, StartError) as exc:
         raise UsageError(str(exc)) from None
-    except OSError as exc:
-        raise UsageError(f"cannot bind {bind}: {exc.strerror or exc}") from None
     finally:
         writer.close()
         if log_file:

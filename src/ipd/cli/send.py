@@ -15,7 +15,7 @@ import time
 from typing import Any
 
 from ipd.cli import UsageError
-from ipd.core.stair_geometry import InvalidStairs, StairParams
+from ipd.cli import args as kinds
 from ipd.ocu.client import GPOS, IPD, PD, SUBSCRIBABLE, NoReply, OcuClient
 from ipd.service.behaviours import set_aux_message, set_behavior_message, wrench_message
 
@@ -29,30 +29,44 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--from", dest="source", default="2.1.40.1", metavar="S.N.C.I", help="our JAUS address")
     p.add_argument("--node", default="1.1.1", metavar="SUBSYSTEM.NODE.INSTANCE", help="the robot's node")
-    p.add_argument("--authority", type=int, default=6, help="authority code for Request Component Control")
+    p.add_argument(
+        "--authority", type=kinds.byte, default=6, help="authority code for Request Component Control"
+    )
     p.add_argument("--framing", choices=("opc", "raw"), default="opc")
-    p.add_argument("--timeout", type=float, default=2.0, help="seconds to wait for a reply")
+    p.add_argument(
+        "--http",
+        default="127.0.0.1:8080",
+        metavar="HOST:PORT",
+        help="the service's status page, where a refusal's reason is read (default 127.0.0.1:8080)",
+    )
+    p.add_argument("--timeout", type=kinds.duration_s, default=2.0, help="seconds to wait for a reply")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for n in ("set-behavior",):
         s = sub.add_parser(n, help="Set Behavior 1 (ascend) or 2 (descend)")
-        s.add_argument("behavior", type=int)
-        s.add_argument("--rise", type=int, required=True, help="rise of one step, inches (parameter 1)")
-        s.add_argument("--run", type=int, required=True, help="run of one step, inches (parameter 2)")
-        s.add_argument("--steps", type=int, required=True, help="number of steps (parameter 3)")
-        s.add_argument("--heading", type=float, required=True, help="stair heading, degrees (parameter 5)")
+        s.add_argument("behavior", type=kinds.behavior)
+        s.add_argument(
+            "--rise", type=kinds.uint32, required=True, help="rise of one step, inches (parameter 1)"
+        )
+        s.add_argument(
+            "--run", type=kinds.uint32, required=True, help="run of one step, inches (parameter 2)"
+        )
+        s.add_argument("--steps", type=kinds.uint32, required=True, help="number of steps (parameter 3)")
+        s.add_argument(
+            "--heading", type=kinds.float32, required=True, help="stair heading, degrees (parameter 5)"
+        )
     s = sub.add_parser("query-behavior", help="Query Behavior N -> Report Behavior N")
-    s.add_argument("behavior", type=int)
+    s.add_argument("behavior", type=kinds.behavior)
     s = sub.add_parser(
         "set-aux", help="Set Auxiliary Actuators: front (aux 5) and/or rear (aux 6) track angle"
     )
-    s.add_argument("--front-deg", type=float)
-    s.add_argument("--rear-deg", type=float)
+    s.add_argument("--front-deg", type=kinds.flipper_deg)
+    s.add_argument("--rear-deg", type=kinds.flipper_deg)
     s = sub.add_parser("wrench", help="Set Wrench Effort to the Primitive Driver (tele-operation)")
-    s.add_argument("--linear", type=float, default=0.0, help="propulsive linear X, percent")
-    s.add_argument("--turn", type=float, default=0.0, help="propulsive rotational Z, percent")
+    s.add_argument("--linear", type=kinds.percent, default=0.0, help="propulsive linear X, percent")
+    s.add_argument("--turn", type=kinds.percent, default=0.0, help="propulsive rotational Z, percent")
     s.add_argument(
         "--hold",
-        type=float,
+        type=kinds.non_negative,
         default=0.0,
         metavar="SECONDS",
         help="keep the wrench alive this long (resent at 5 Hz), then send a stop; without it the IPD's "
@@ -75,18 +89,18 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     ):
         s = sub.add_parser(name, help=text)
         if name in ("query-status", "query-control", "query-authority", "request-control", "release-control"):
-            s.add_argument("--component", type=int, default=IPD, help="component ID (default 99)")
+            s.add_argument("--component", type=kinds.byte, default=IPD, help="component ID (default 99)")
     s = sub.add_parser("set-authority", help="Set Component Authority")
-    s.add_argument("code", type=int)
+    s.add_argument("code", type=kinds.byte)
     s = sub.add_parser("subscribe", help="Create Service Connection and print the reports")
     s.add_argument("what", choices=sorted(SUBSCRIBABLE))
-    s.add_argument("--rate", type=float, required=True, help="reports per second")
-    s.add_argument("--count", type=int, default=None, help="stop after this many reports")
-    s.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
+    s.add_argument("--rate", type=kinds.report_rate_hz, required=True, help="reports per second")
+    s.add_argument("--count", type=kinds.count, default=None, help="stop after this many reports")
+    s.add_argument("--duration", type=kinds.duration_s, default=None, help="stop after this many seconds")
 
 
 def _print(obj: dict[str, Any]) -> None:
-    print(json.dumps(obj), flush=True)
+    print(json.dumps(obj, allow_nan=False, default=str), flush=True)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -100,10 +114,11 @@ def run(args: argparse.Namespace) -> int:
         node = tuple(int(x) for x in args.node.split("."))
         if len(node) != 3 or not all(0 <= v <= 255 for v in node):
             raise ValueError(f"--node wants SUBSYSTEM.NODE.INSTANCE, got {args.node!r}")
+        h_host, h_port = parse_host_port(args.http)
+        _SOURCE[0], _TO[0] = str(source), (host, port)
+        _STATUS_URL[0] = f"http://{f'[{h_host}]' if ':' in h_host else h_host}:{h_port}/status"
     except ValueError as exc:
         raise UsageError(str(exc)) from None
-    if not 0 <= args.authority <= 255:
-        raise UsageError("--authority must be 0..255")
     try:
         with OcuClient((host, port), source, node, args.authority, args.framing, args.timeout) as ocu:  # type: ignore[arg-type]
             return _dispatch(ocu, jc, args)
@@ -130,16 +145,9 @@ def _dispatch(ocu: OcuClient, jc: Any, args: argparse.Namespace) -> int:
     if c == "shutdown":
         return _result(ocu.command(jc.Shutdown(), IPD))
     if c == "set-behavior":
-        if args.behavior < 1 or args.behavior > 8:
-            raise UsageError("behaviour must be 1..8")
-        try:
-            stairs = StairParams.checked(args.rise, args.run, args.steps, args.heading, whole_inches=True)
-        except InvalidStairs as exc:
-            raise UsageError(str(exc)) from None
+        stairs = kinds.stair_params(args.rise, args.run, args.steps, args.heading, whole_inches=True)
         return _result(ocu.command(set_behavior_message(args.behavior, stairs), IPD))
     if c == "query-behavior":
-        if args.behavior < 1 or args.behavior > 8:
-            raise UsageError("behaviour must be 1..8")
         return _answer(ocu.query(jc.QueryBehavior(behavior=args.behavior), IPD, jc.ReportBehavior))
     if c == "set-aux":
         if args.front_deg is None and args.rear_deg is None:
@@ -147,8 +155,6 @@ def _dispatch(ocu: OcuClient, jc: Any, args: argparse.Namespace) -> int:
         return _result(ocu.command(set_aux_message(args.front_deg, args.rear_deg), IPD))
     if c == "wrench":
         message = wrench_message(args.linear, args.turn)
-        if args.hold < 0:
-            raise UsageError("--hold must not be negative")
         result = ocu.command(message, PD)
         deadline = time.monotonic() + args.hold
         while args.hold and result.get("accepted") and time.monotonic() < deadline:
@@ -176,12 +182,8 @@ def _dispatch(ocu: OcuClient, jc: Any, args: argparse.Namespace) -> int:
         _print({"message": "ReleaseComponentControl", "sent": True})
         return 0
     if c == "set-authority":
-        if not 0 <= args.code <= 255:
-            raise UsageError("authority code must be 0..255")
         return _result(ocu.command(jc.SetComponentAuthority(authority_code=args.code), IPD))
     if c == "subscribe":
-        if not args.rate > 0:
-            raise UsageError("--rate must be positive")
         component, instance, confirm = ocu.subscribe(args.what, args.rate)
         _print(confirm)
         if confirm["fields"].get("response_code", 0) != 0:
@@ -199,8 +201,42 @@ def _dispatch(ocu: OcuClient, jc: Any, args: argparse.Namespace) -> int:
 
 
 def _result(result: dict[str, Any]) -> int:
+    if result.get("accepted") is False and "reason" not in result and _STATUS_URL[0]:
+        reason = refusal_reason(_STATUS_URL[0], result["message"], _SOURCE[0], _TO[0])
+        if reason is not None:
+            result["reason"] = reason
     _print(result)
     return 0 if result.get("accepted") else 1
+
+
+# The service's /status, where a NAK's reason is (RA 3.3's ACK/NAK has no field for one); set by run().
+_STATUS_URL: list[str | None] = [None]
+_SOURCE: list[str | None] = [None]  # our JAUS address, to know the refusal is ours
+_TO: list[tuple[str, int] | None] = [None]  # the service's address, to know the page is its
+
+
+def refusal_reason(
+    url: str, message: str, source: str | None = None, to: tuple[str, int] | None = None
+) -> str | None:
+    """The reason the service gave for refusing ``message`` (``/status`` ``last_refusal``), or None
+    when the status page cannot be read, is another service's (its ``jaus_bound`` is not ``to``),
+    or its last refusal is of another message or another OCU."""
+    import urllib.request
+
+    from ipd.service.config import parse_host_port
+
+    try:
+        with urllib.request.urlopen(url, timeout=2.0) as reply:
+            page = json.loads(reply.read())
+        refusal = page.get("last_refusal") or {}
+        if to is not None:
+            host, port = parse_host_port(str(page.get("jaus_bound")))
+            if port != to[1] or host not in (to[0], "0.0.0.0", "::"):
+                return None
+    except (OSError, ValueError, AttributeError):
+        return None
+    ours = source is None or refusal.get("source") in (None, source)
+    return refusal.get("reason") if refusal.get("message") == message and ours else None
 
 
 def _answer(reply: dict[str, Any]) -> int:

@@ -13,17 +13,18 @@ import argparse
 import json
 
 from ipd.cli import UsageError
+from ipd.cli import args as kinds
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("direction", choices=("ascend", "descend"))
-    parser.add_argument("--rise", type=float, required=True, help="rise of one step, in")
-    parser.add_argument("--run", type=float, required=True, help="run of one step, in")
-    parser.add_argument("--steps", type=int, required=True, help="number of steps")
-    parser.add_argument("--heading", type=float, required=True, help="stair heading, compass deg")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--rise", type=kinds.positive, required=True, help="rise of one step, in")
+    parser.add_argument("--run", type=kinds.positive, required=True, help="run of one step, in")
+    parser.add_argument("--steps", type=kinds.count, required=True, help="number of steps")
+    parser.add_argument("--heading", type=kinds.heading_deg, required=True, help="stair heading, compass deg")
+    parser.add_argument("--seed", type=kinds.seed, default=0)
     parser.add_argument(
-        "--slip", action="append", default=[], metavar="SPEC",
+        "--slip", action="append", default=[], metavar="SPEC", type=kinds.slip,
         help="yaw:STEP:DEG, yaw@T:DEG, back:STEP:STEPS or back@T:STEPS (repeatable)",
     )  # fmt: skip
     parser.add_argument("--controller", choices=("thesis", "predictive"), default="predictive")
@@ -31,9 +32,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--counter", choices=("estimator", "rules"), default=None,
         help="stair counter: the position estimator or issue 3's rules (default: the profile's)",
     )  # fmt: skip
-    parser.add_argument("--start-heading", type=float, default=None, help="robot heading at start, deg")
-    parser.add_argument("--start-offset", type=float, default=None, help="front axle to riser 1 / edge, in")
-    parser.add_argument("--max-time", type=float, default=None, help="give up after this many sim seconds")
+    parser.add_argument(
+        "--start-heading", type=kinds.heading_deg, default=None, help="robot heading at start, deg"
+    )
+    parser.add_argument(
+        "--start-offset", type=kinds.start_offset_in, default=None, help="front axle to riser 1 / edge, in"
+    )
+    parser.add_argument(
+        "--max-time", type=kinds.duration_s, default=None, help="give up after this many sim seconds"
+    )
     parser.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     parser.add_argument(
         "--record", metavar="FILE",
@@ -97,23 +104,17 @@ def stair_options(args: argparse.Namespace):
 
 
 def parse_slip(spec: str):
-    """One ``--slip`` spec -> a YawSlip or LinearSlip; a bad spec is a usage error."""
+    """One ``--slip`` spec (checked by ``ipd.cli.args.slip``) -> a YawSlip or LinearSlip."""
     from ipd.hardware.sim.noise import parse_disturbance
 
-    try:
-        return parse_disturbance(spec)
-    except ValueError as exc:
-        raise UsageError(str(exc)) from None
+    return parse_disturbance(spec)
 
 
 def run(args: argparse.Namespace) -> int:
-    from ipd.core.stair_geometry import InvalidStairs, StairParams
     from ipd.service.simulate import run_behavior
 
-    try:  # the simulator takes fractional inches; a recorded run's Set Behavior checks whole ones
-        params = StairParams.checked(args.rise, args.run, args.steps, args.heading)
-    except InvalidStairs as exc:
-        raise UsageError(str(exc)) from None
+    # The simulator takes fractional inches; a recorded run's Set Behavior checks whole ones.
+    params = kinds.stair_params(args.rise, args.run, args.steps, args.heading)
     disturbances = [parse_slip(s) for s in args.slip]
     options = stair_options(args)
     if args.video and not args.video.endswith((".gif", ".mp4")):
@@ -126,6 +127,7 @@ def run(args: argparse.Namespace) -> int:
 
         if args.video:
             raise UsageError("--video and --record: one at a time")
+        kinds.output_file(args.record, kinds.TRACE_FORMATS, flag="--record")
         simulate = sim_recorder(args.record)
     if args.foxglove:  # the same recorded climb, ticked in real time with the live Foxglove channels
         from ipd.cli.export import foxglove_simulator
@@ -169,7 +171,7 @@ def run(args: argparse.Namespace) -> int:
         except (OSError, ValueError) as exc:
             raise UsageError(f"--video {args.video}: {exc}") from None
     if args.json:
-        print(json.dumps(summary))
+        print(json.dumps(summary, allow_nan=False))
     else:
         s = summary
         head = f"{s['direction']} {s['steps']} steps, protocol {s['protocol']}: {s['result']}"

@@ -12,29 +12,30 @@ import json
 import signal
 import sys
 
-from ipd.cli import UsageError
+from ipd.cli import args as kinds
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--direction", choices=["ascend", "descend"], default="ascend")
-    parser.add_argument("--rise", type=float, default=7.0, help="rise of one step, in (default 7)")
-    parser.add_argument("--run", type=float, default=11.0, help="run of one step, in (default 11)")
-    parser.add_argument("--steps", type=int, default=12, help="number of steps (default 12)")
-    parser.add_argument("--heading", type=float, default=0.0, help="stair heading, deg (default 0)")
-    parser.add_argument("--start-heading", type=float, default=None, help="robot heading, deg")
-    parser.add_argument("--start-offset", type=float, default=24.0, help="front axle to riser 1 / edge, in")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--rise", type=kinds.positive, default=7.0, help="rise of one step, in (default 7)")
+    parser.add_argument("--run", type=kinds.positive, default=11.0, help="run of one step, in (default 11)")
+    parser.add_argument("--steps", type=kinds.count, default=12, help="number of steps (default 12)")
+    parser.add_argument(
+        "--heading", type=kinds.heading_deg, default=0.0, help="stair heading, deg (default 0)"
+    )
+    parser.add_argument("--start-heading", type=kinds.heading_deg, default=None, help="robot heading, deg")
+    parser.add_argument(
+        "--start-offset", type=kinds.start_offset_in, default=24.0, help="front axle to riser 1 / edge, in"
+    )
+    parser.add_argument("--seed", type=kinds.seed, default=0)
     parser.add_argument("--clean", action="store_true", help="no sensor noise")
 
 
 def run(args: argparse.Namespace) -> int:
-    from ipd.core.stair_geometry import StairParams
     from ipd.hardware.sim import SimNoise, SimulatedRobot
     from ipd.hardware.sim.devices import SimDevices
 
-    if args.rise <= 0 or args.run <= 0 or args.steps < 1:
-        raise UsageError("--rise and --run must be > 0 and --steps >= 1")
-    params = StairParams(args.rise, args.run, args.steps, args.heading)
+    params = kinds.stair_params(args.rise, args.run, args.steps, args.heading)
     robot = SimulatedRobot(
         params,
         args.direction,

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import io
 import json
 import math
 import sys
@@ -56,47 +57,55 @@ def parse_stairs(text: str) -> StairParams:
     return StairParams(rise, run, steps)
 
 
-def read_trace(path: str) -> list[tuple[float, int, int]]:
+def _text(path: str) -> str:
+    """The file as text; a byte that is not UTF-8 is named by its row (line) number."""
     try:
-        fh = open(path, newline="", encoding="utf-8-sig")  # noqa: SIM115 - closed by the with below
+        with open(path, "rb") as fh:
+            data = fh.read()
     except OSError as exc:
         raise UsageError(f"{path}: {exc.strerror or exc}") from None
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        row = data.count(b"\n", 0, exc.start) + 1
+        raise UsageError(f"{path}: row {row}: byte 0x{data[exc.start]:02x} is not UTF-8 text") from None
+
+
+def read_trace(path: str) -> list[tuple[float, int, int]]:
     rows: list[tuple[float, int, int]] = []
-    with fh:
-        reader = csv.reader(fh)
-        try:
-            header = [h.strip() for h in next(reader)]
-        except StopIteration:
-            raise UsageError(f"{path}: empty file (no header row)") from None
-        except (csv.Error, UnicodeDecodeError) as exc:
-            raise UsageError(f"{path}: row 1: {exc}") from None
-        missing = [c for c in REQUIRED if c not in header]
-        if missing:
-            raise UsageError(f"{path}: row 1: header lacks column(s) {', '.join(missing)}")
-        idx = [header.index(c) for c in REQUIRED]
-        last_t = -math.inf
-        row_no = 1
-        try:
-            for row_no, row in enumerate(reader, start=2):
-                if not row:
-                    continue
-                try:
-                    t, f, r = (row[i].strip() for i in idx)
-                except IndexError:
-                    raise UsageError(f"{path}: row {row_no}: too few columns") from None
-                try:
-                    tv = float(t)
-                    fv, rv = int(float(f)), int(float(r))
-                except ValueError:
-                    raise UsageError(f"{path}: row {row_no}: not a number in t/front_adc/rear_adc") from None
-                if not math.isfinite(tv) or tv < last_t:
-                    raise UsageError(f"{path}: row {row_no}: t must be finite and non-decreasing")
-                if not (0 <= fv <= 255 and 0 <= rv <= 255) or fv != float(f) or rv != float(r):
-                    raise UsageError(f"{path}: row {row_no}: ADC counts must be integers 0..255")
-                last_t = tv
-                rows.append((tv, fv, rv))
-        except (csv.Error, UnicodeDecodeError) as exc:
-            raise UsageError(f"{path}: row {row_no + 1}: {exc}") from None
+    reader = csv.reader(io.StringIO(_text(path), newline=""))
+    try:
+        header = [h.strip() for h in next(reader)]
+    except StopIteration:
+        raise UsageError(f"{path}: empty file (no header row)") from None
+    except csv.Error as exc:
+        raise UsageError(f"{path}: row 1: {exc}") from None
+    missing = [c for c in REQUIRED if c not in header]
+    if missing:
+        raise UsageError(f"{path}: row 1: header lacks column(s) {', '.join(missing)}")
+    idx = [header.index(c) for c in REQUIRED]
+    last_t = -math.inf
+    try:
+        for row in reader:
+            row_no = reader.line_num
+            if not row:
+                continue
+            try:
+                t, f, r = (row[i].strip() for i in idx)
+            except IndexError:
+                raise UsageError(f"{path}: row {row_no}: too few columns") from None
+            try:
+                tv, fv, rv = float(t), float(f), float(r)
+            except ValueError:
+                raise UsageError(f"{path}: row {row_no}: not a number in t/front_adc/rear_adc") from None
+            if not math.isfinite(tv) or tv < last_t:
+                raise UsageError(f"{path}: row {row_no}: t must be finite and non-decreasing")
+            if not all(math.isfinite(v) and v == int(v) and 0 <= v <= 255 for v in (fv, rv)):
+                raise UsageError(f"{path}: row {row_no}: ADC counts must be integers 0..255")
+            last_t = tv
+            rows.append((tv, int(fv), int(rv)))
+    except csv.Error as exc:
+        raise UsageError(f"{path}: row {reader.line_num}: {exc}") from None
     if not rows:
         raise UsageError(f"{path}: no data rows")
     return rows
@@ -125,7 +134,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         summary = {"count": count, "events": events, "end_of_world": eow_t, "samples": len(rows)}
         summary["counter"] = perception.counter_used
-        print(json.dumps(summary))
+        print(json.dumps(summary, allow_nan=False))
     else:
         print(f"count={count} samples={len(rows)} end_of_world={eow_t}")
     return 0

@@ -81,6 +81,20 @@ class TraceSeries:
         self.stages.append(stage.split()[0] if stage and line.get("behaviour") else "")
 
 
+def unwrap_deg(values: Sequence[float], reference: Sequence[float]) -> list[float]:
+    """Compass headings drawn without the 0/360 jump: each within 180 deg of its reference (the
+    stair heading of the tick, else the heading drawn before it), so a climb heading 0 deg shows
+    as small swings about 0, not a band between 0 and 360."""
+    out: list[float] = []
+    for value, ref in zip(values, reference, strict=True):
+        if value != value:  # NaN: no heading this tick
+            out.append(value)
+            continue
+        near = ref if ref == ref else next((v for v in reversed(out) if v == v), value)
+        out.append(near + (value - near + 180.0) % 360.0 - 180.0)
+    return out
+
+
 def _robust_ylim(ax: Any, values: Sequence[float]) -> None:
     """Keep a single spike (a GP2D12 glitch, thesis 2.3.1) from flattening the rest of the panel."""
     finite = sorted(v for v in values if v == v)
@@ -108,8 +122,10 @@ def plot_trace(
     profile: PlatformProfile = ANDROS,
     title: str | None = None,
     dpi: int = 90,
+    fmt: str | None = None,
 ) -> None:
-    """Draw the tick ``lines`` of a trace into ``output`` (PNG, or any format matplotlib knows by suffix)."""
+    """Draw the tick ``lines`` of a trace into ``output``, exactly that file, as ``fmt`` (png, svg or
+    pdf; None: matplotlib's choice by suffix)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -141,7 +157,7 @@ def plot_trace(
         d2.axvline(when, color="green", lw=0.6, alpha=0.4)
     d2.set_ylabel("second difference")
 
-    hd.plot(t, c["heading_deg"], lw=0.8, label="heading (median)")
+    hd.plot(t, unwrap_deg(c["heading_deg"], c["stair_heading_deg"]), lw=0.8, label="heading (median)")
     hd.plot(t, c["stair_heading_deg"], lw=1.2, ls="--", color="k", label="stair heading")
     hd.set_ylabel("heading (deg)")
 
@@ -174,5 +190,5 @@ def plot_trace(
     if title:
         fig.suptitle(title, fontsize=11)
     fig.tight_layout()
-    fig.savefig(output, dpi=dpi)
+    fig.savefig(output, dpi=dpi, format=fmt)
     plt.close(fig)

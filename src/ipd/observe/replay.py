@@ -47,7 +47,7 @@ from jaus_codec import Address
 
 MAX_DIFFERENCES = 8  # what differs on the first differing tick, at most this many items
 _TICK_KEYS = ("tick", "t", "frame", "inbound", "command")
-_NOT_COMPARED = frozenset({"version", "kind", "tick", "t", "frame", "inbound"})  # inputs, not outputs
+_NOT_COMPARED = frozenset({"version", "kind", "tick", "t", "frame", "inbound", "inbound_dropped"})  # inputs
 
 
 # ------------------------------------------------------------------------------------- reading a trace
@@ -76,6 +76,7 @@ class Trace:
     ticks: list[TraceTick]
     end: dict[str, Any] | None = None
     trees: list[tuple[int, dict[str, Any]]] = field(default_factory=list)  # (tick index, tree line)
+    dropped: list[str] = field(default_factory=list)  # what reading left out (a cut last line), to tell
 
     @property
     def duration_s(self) -> float:
@@ -107,11 +108,13 @@ class Trace:
             yield view.rows()
 
 
-def _numbered(path: str | os.PathLike[str]) -> Iterator[tuple[str, dict[str, Any]]]:
+def _numbered(
+    path: str | os.PathLike[str], on_cut: Callable[[str], None] | None = None
+) -> Iterator[tuple[str, dict[str, Any]]]:
     """``read_trace`` with each line's ``file:line`` (every part starts with its header line)."""
     parts = trace_parts(path)
     index, number = -1, 0
-    for line in read_trace(path):
+    for line in read_trace(path, on_cut=on_cut):
         if line.get("kind") == "header":
             index, number = index + 1, 0
         number += 1
@@ -162,10 +165,12 @@ def load_trace(path: str | os.PathLike[str]) -> Trace:
     """Every tick of a trace, checked; :class:`TraceError` names the file and line of the first bad one.
 
     An MCAP file written by ``ipd export`` is read from the trace lines it carries verbatim
-    (``ipd.observe.export.mcap_lines``), so it replays and plots as the trace it came from."""
+    (``ipd.observe.export.mcap_lines``), so it replays and plots as the trace it came from. A last
+    line cut short (a crash, a full disk, SIGKILL) is left out and said in ``Trace.dropped``."""
     from ipd.observe.export import is_mcap, mcap_lines
 
-    lines = mcap_lines(path) if is_mcap(path) else _numbered(path)
+    dropped: list[str] = []
+    lines = mcap_lines(path) if is_mcap(path) else _numbered(path, dropped.append)
     header: dict[str, Any] | None = None
     ticks: list[TraceTick] = []
     trees: list[tuple[int, dict[str, Any]]] = []
@@ -207,7 +212,9 @@ def load_trace(path: str | os.PathLike[str]) -> Trace:
         raise TraceError(f"{path}: empty trace")
     if not ticks:
         raise TraceError(f"{path}: no tick lines")
-    return Trace(str(path), header, ticks, end, trees)
+    if tree is not None:
+        dropped.append(f"{tree[0]}: dropped a tree line whose tick was not written")
+    return Trace(str(path), header, ticks, end, trees, dropped)
 
 
 def profile_of(header: dict[str, Any]) -> PlatformProfile:
@@ -372,6 +379,8 @@ def replay_trace(
 # -------------------------------------------------------------------------------------- raw sensor logs
 RAW_COLUMNS = ("t", "ir_front_adc", "ir_rear_adc", "dwt_front_v", "dwt_rear_v", "heading_deg")
 RAW_OPTIONAL = ("pitch_deg", "roll_deg")
+# The TCM2's measuring ranges (thesis 2.3.3): heading 0..360 deg (either sign taken), pitch +-90, roll +-180.
+RAW_TILT_MAX = (90.0, 180.0)
 
 
 def sniff(path: str | os.PathLike[str]) -> str:
@@ -476,6 +485,14 @@ def load_raw_log(path: str | os.PathLike[str], profile: PlatformProfile = ANDROS
         fv, rv = (_value(path, number, row, n, float) for n in ("dwt_front_v", "dwt_rear_v"))
         heading = _value(path, number, row, "heading_deg", float)
         pitch, roll = (_value(path, number, row, n, float) for n in RAW_OPTIONAL)
+        for name, value, limit in (
+            ("heading_deg", heading, 360.0),
+            *zip(RAW_OPTIONAL, (pitch, roll), RAW_TILT_MAX, strict=True),
+        ):
+            if value is not None and abs(value) > limit:
+                raise TraceError(
+                    f"{path}:{number}: {name} {value:g} is out of range -{limit:g}..{limit:g} deg"
+                )
         if fa is not None and ra is not None:
             last["ir"] = t
             values |= {

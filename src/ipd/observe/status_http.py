@@ -50,6 +50,7 @@ class MetricsSnapshot:
     refused: int = 0
     dropped: dict[str, int] = field(default_factory=dict)  # reason -> count
     not_allowed: int = 0  # commands and control requests from senders off the [jaus] allow list
+    trace_lines_dropped: int = 0  # trace lines not written since a write error stopped recording
 
 
 class StatusSource(Protocol):
@@ -75,6 +76,18 @@ def plain(value: Any) -> Any:
     if hasattr(value, "name") and hasattr(value, "value"):  # enums (py_trees Status)
         return str(value.name)
     return value
+
+
+def _recording(trace: Any) -> dict[str, Any] | None:
+    """The trace being written: its path, whether it still records, and why not."""
+    if trace is None:
+        return None
+    return {
+        "path": str(trace.path),
+        "recording": trace.recording,
+        "error": trace.error,
+        "lines_dropped": trace.lines_dropped,
+    }
 
 
 class ServiceStatus:
@@ -105,6 +118,8 @@ class ServiceStatus:
         counters = dict(sorted(c.counters.items()))
         counters["datagrams_received"] = inbox.received if inbox is not None else 0
         counters["queue_overflow"] = inbox.overflow if inbox is not None else 0
+        for reason, n in sorted(getattr(inbox, "junk", {}).items()):
+            counters[f"{reason}_before_tick"] = n
         stats = tick.stats if tick is not None else None
         return plain(
             {
@@ -139,6 +154,8 @@ class ServiceStatus:
                 },
                 "tree": runner.snapshot() if runner else self.tree_snapshot(),
                 "tree_finished": runner is None and c.last_tree is not None,
+                "recording": _recording(getattr(self.service, "trace", None)),
+                "jaus_bound": getattr(self.service, "bound", None),  # so an OCU knows whose page this is
             }
         )
 
@@ -148,7 +165,11 @@ class ServiceStatus:
         c = self.service.controller
         tick = self.service.loop_
         inbox = getattr(self.service.protocol, "inbox", None)
-        dropped = {reason: int(c.counters.get(reason, 0)) for reason in DROP_REASONS}
+        trace = getattr(self.service, "trace", None)
+        junk = getattr(inbox, "junk", {})  # dropped before the tick (malformed, unroutable)
+        dropped = {
+            reason: int(c.counters.get(reason, 0)) + int(junk.get(reason, 0)) for reason in DROP_REASONS
+        }
         dropped["queue_overflow"] = inbox.overflow if inbox is not None else 0
         if tick is None:
             return MetricsSnapshot(BUCKETS_S, [0] * (len(BUCKETS_S) + 1), dropped=dropped)
@@ -164,6 +185,7 @@ class ServiceStatus:
             refused=int(c.counters.get("refused", 0)),
             not_allowed=int(c.counters.get("not_allowed", 0)),
             dropped=dropped,
+            trace_lines_dropped=trace.lines_dropped if trace is not None else 0,
         )
 
 
@@ -207,6 +229,11 @@ class ServiceCollector:
             dropped.add_metric([reason], count)
         yield dropped
         yield GaugeMetricFamily("ipd_ticks", "Ticks run since start", m.ticks)
+        yield CounterMetricFamily(
+            "ipd_trace_lines_dropped",
+            "Trace lines not written because a write error (a full disk) stopped recording",
+            m.trace_lines_dropped,
+        )
 
 
 # ---------------------------------------------------------------------------------------------- page

@@ -100,9 +100,9 @@ def parse_host_port(text: str) -> tuple[str, int]:
     try:
         number = int(port)
     except ValueError:
-        raise ValueError(f"port must be a number in {text!r}") from None
+        raise ValueError(f"port {port!r} is not a number in {text!r}") from None
     if not 0 <= number <= 65535:
-        raise ValueError(f"port out of range in {text!r}")
+        raise ValueError(f"port {number} is out of range 0..65535 in {text!r}")
     return host.strip("[]"), number
 
 
@@ -132,6 +132,8 @@ def load_config(path: str | Path) -> ServiceConfig:
         raise ConfigError(f"{where}: {exc.strerror or exc}") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{where}: not valid TOML: {str(exc).splitlines()[0]}") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{where}: not a text file (byte {exc.start} is not UTF-8)") from None
     unknown = sorted(set(data) - _TOP)
     if unknown:
         raise ConfigError(f"{where}: unknown key {unknown[0]}")
@@ -150,8 +152,10 @@ def load_config(path: str | Path) -> ServiceConfig:
         ports = SerialPorts(**serial)
     jaus = _table(data, "jaus", _JAUS, where)
     bind = jaus.get("bind", DEFAULT_BIND)
+    if not isinstance(bind, str):
+        raise ConfigError(f'{where}: jaus.bind must be a string "HOST:PORT", not {bind!r}')
     try:
-        parse_host_port(bind if isinstance(bind, str) else "")
+        parse_host_port(bind)
     except ValueError as exc:
         raise ConfigError(f"{where}: jaus.bind: {exc}") from None
     identity, peers, allow = _discovery(jaus, where)

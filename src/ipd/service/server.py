@@ -22,17 +22,19 @@ import signal
 import socket
 import sys
 import threading
-from collections import deque
+from collections import Counter, deque
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import IO, Any
 
 import structlog
 
+import jaus_codec as jc
+from ipd.core.frames import STOP
 from ipd.hardware.base import Hardware
 from ipd.service.controller import Controller, Inbound, Outbound
 from ipd.service.tickloop import TickLoop, TickStats
-from ipd.service.trace import TraceWriter
+from ipd.service.trace import TraceWriter, command_to_json
 from jaus_codec import DecodeError
 from jaus_codec import framing as jf
 
@@ -105,6 +107,43 @@ def log_event(event: dict[str, Any]) -> None:
     (log.warning if kind in _WARN_EVENTS else log.info)(kind, **detail)
 
 
+class EventLog:
+    """:func:`log_event` with warnings rate-limited, for a service under a flood.
+
+    Per kind of warning event (refused, dropped, ...) at most ``burst`` lines a second of controller
+    time; the rest are counted and, when the second is over, summed up in one ``suppressed`` line
+    (``{"kind": ..., "suppressed": K}``). Info events (state, stage, step) are never held back. The
+    trace keeps every event either way."""
+
+    def __init__(self, burst: int = 10, window_s: float = 1.0) -> None:
+        self.burst = burst
+        self.window_s = window_s
+        self.window_t: float | None = None
+        self.counts: Counter[str] = Counter()
+        self.suppressed: Counter[str] = Counter()
+
+    def __call__(self, event: dict[str, Any]) -> None:
+        kind = event.get("event", "")
+        if kind in _WARN_EVENTS:
+            t = float(event.get("t", 0.0))
+            if self.window_t is None or t - self.window_t >= self.window_s:
+                self.flush()
+                self.window_t = t
+            self.counts[kind] += 1
+            if self.counts[kind] > self.burst:
+                self.suppressed[kind] += 1
+                return
+        log_event(event)
+
+    def flush(self) -> None:
+        """Say what was held back in the window that ends now."""
+        log = structlog.get_logger("ipd")
+        for kind, count in sorted(self.suppressed.items()):
+            log.warning("suppressed", kind=kind, suppressed=count, window_s=self.window_s, t=self.window_t)
+        self.counts.clear()
+        self.suppressed.clear()
+
+
 # ------------------------------------------------------------------------------------ the datagrams
 def peer_text(addr: Any) -> str:
     host, port = addr[0], addr[1]
@@ -117,14 +156,37 @@ def parse_peer(peer: str) -> tuple[str, int]:
 
 
 class DatagramQueue:
-    """What the UDP side fills and the tick drains; bounded, overflow counted."""
+    """What the UDP side fills and the tick drains; bounded, overflow counted.
 
-    def __init__(self, clock: Callable[[], float], limit: int = QUEUE_LIMIT) -> None:
+    With ``route`` (the node's router), a datagram that cannot be decoded (malformed) or is for no
+    component of this node (unroutable) is dropped here, before the tick: it could change nothing
+    but a counter, and one trace record each would let a flood of garbage fill the disk and rotate
+    the start of a recording away. It is counted (``junk``), and the tick line says how many and
+    keeps a bounded sample (:meth:`annotate`): the first ``SAMPLE_BYTES`` of the first
+    ``SAMPLE_PER_S`` of each second. The log says so at most once a second, with the counts."""
+
+    SAMPLE_PER_S = 8
+    SAMPLE_BYTES = 16  # a JAUS header (16 bytes, RA 3.3) and no more
+
+    def __init__(
+        self,
+        clock: Callable[[], float],
+        limit: int = QUEUE_LIMIT,
+        route: Callable[[Any], Any] | None = None,
+    ) -> None:
         self.clock = clock
         self.limit = limit
+        self.route = route
         self.items: deque[Inbound] = deque()
         self.overflow = 0
         self.received = 0
+        self.junk: Counter[str] = Counter()  # since start, by reason
+        self._tick_junk: Counter[str] = Counter()  # since the last tick
+        self._sample: list[dict[str, Any]] = []
+        self._second: int | None = None
+        self._sampled = 0
+        self._logged: Counter[str] = Counter()  # since the last log line
+        self._log_second: int | None = None
 
     def put(self, datagram: bytes, addr: Any) -> None:
         self.received += 1
@@ -133,11 +195,54 @@ class DatagramQueue:
             return
         try:
             framing, messages = jf.unwrap_all(datagram)
-        except DecodeError:  # bad framing: queued whole, so the controller counts and drops it
+        except DecodeError:  # bad framing: malformed (dropped below), or for the controller to drop
             framing, messages = jf.Framing.RAW, [bytes(datagram)]
         t, peer = self.clock(), peer_text(addr)
         for data in messages:
+            why = self._junk(data) if self.route is not None else None
+            if why is not None:
+                self._drop(why, str(framing), data, addr)
+                continue
             self.items.append(Inbound(t, data, peer, str(framing)))
+
+    def _junk(self, data: bytes) -> str | None:
+        try:
+            header, _ = jc.decode(data)
+        except jc.DecodeError:
+            return "malformed"
+        assert self.route is not None
+        return "unroutable" if self.route(header.destination) is None else None
+
+    def _drop(self, why: str, framing: str, data: bytes, addr: Any) -> None:
+        t = self.clock()
+        self.junk[why] += 1
+        self._tick_junk[why] += 1
+        second = int(t)
+        if second != self._second:
+            self._second, self._sampled = second, 0
+        if self._sampled < self.SAMPLE_PER_S:
+            self._sampled += 1
+            head = data[: self.SAMPLE_BYTES].hex()
+            self._sample.append(
+                {"t": t, "peer": peer_text(addr), "why": why, "bytes": len(data), "head": head}
+            )
+        self._logged[why] += 1
+        if second != self._log_second:
+            self._log_second = second
+            structlog.get_logger("ipd").warning(
+                "datagrams_dropped",
+                **dict(self._logged),
+                note="malformed/unroutable, counted; at most one line a second",
+            )
+            self._logged.clear()
+
+    def annotate(self, line: dict[str, Any]) -> dict[str, Any]:
+        """A tick line with the datagrams dropped since the last tick (``inbound_dropped``)."""
+        if self._tick_junk:
+            line["inbound_dropped"] = {**self._tick_junk, "sample": self._sample}
+            self._tick_junk = Counter()
+            self._sample = []
+        return line
 
     def drain(self) -> list[Inbound]:
         items = list(self.items)
@@ -186,6 +291,22 @@ def _fan_out(*groups: list[Callable[[dict[str, Any]], None]]) -> Callable[[dict[
     return record
 
 
+class StartError(Exception):
+    """The service could not start (its port is taken, its trace cannot be created): one line."""
+
+
+def trace_notice(kind: str, **detail: Any) -> None:
+    """What the trace writer tells the log: recording stopped (once, with why), or rotation deleted
+    the oldest part (so the trace no longer starts at tick 0)."""
+    log = structlog.get_logger("ipd")
+    if kind == "recording_stopped":
+        log.error(
+            "recording_stopped", **detail, note="the service goes on; the trace keeps every line before"
+        )
+    else:
+        log.warning(kind, **detail)
+
+
 @dataclass
 class ServiceOptions:
     host: str = "127.0.0.1"
@@ -212,6 +333,8 @@ class Service:
         self.trace = trace
         self.stop = asyncio.Event()
         self.signal_name: str | None = None
+        self.bound: str | None = None  # "host:port" of the UDP socket once bound
+        self.inbox: DatagramQueue | None = None
         self.loop_: TickLoop | None = None
         self.protocol: JausProtocol | None = None
         self.http: Any = (
@@ -258,6 +381,20 @@ class Service:
                 reason="anyone on this network may take control and drive the robot; set [jaus] allow",
             )
 
+    def _record(self, line: dict[str, Any]) -> None:
+        """The trace's sink: the tick line with the datagrams dropped before it (``inbound_dropped``)."""
+        assert self.trace is not None and self.inbox is not None
+        self.trace.write(self.inbox.annotate(line))
+
+    async def _stop_http(self) -> None:
+        """A start that failed: stop what already listens (the status page, the observers)."""
+        if self.http is not None:
+            with contextlib.suppress(Exception):
+                await self.http.stop()
+        for observer in self.observers:
+            with contextlib.suppress(Exception):
+                await observer.stop()
+
     def _on_signal(self, name: str) -> None:
         self.signal_name = name
         self.stop.set()
@@ -271,24 +408,37 @@ class Service:
             tick_s=self.controller.profile.tick_s,
             virtual_time=self.options.virtual_time,
             speed=self.options.speed,
-            record=_fan_out([self.trace.write] if self.trace else [], [o.offer for o in self.observers]),
-            log=log_event,
+            record=_fan_out([self._record] if self.trace else [], [o.offer for o in self.observers]),
+            log=(events := EventLog()),
         )
         self.loop_ = tick
         http = await self.http.start() if self.http is not None else None
         observed = {o.name: await o.start() for o in self.observers}
-        inbox = DatagramQueue(tick.now)
+        inbox = self.inbox = DatagramQueue(tick.now, route=self.controller.node.route)
         tick.drain = inbox.drain
-        transport, protocol = await loop.create_datagram_endpoint(
-            lambda: JausProtocol(inbox), local_addr=(self.options.host, self.options.port)
-        )
+        try:
+            transport, protocol = await loop.create_datagram_endpoint(
+                lambda: JausProtocol(inbox), local_addr=(self.options.host, self.options.port)
+            )
+        except OSError as exc:
+            await self._stop_http()
+            where = f"{self.options.host}:{self.options.port}"
+            raise StartError(f"cannot bind {where}: {exc.strerror or exc}") from None
+        if self.trace is not None:  # only now: a start that fails leaves no file behind
+            try:
+                self.trace.notify = self.trace.notify or trace_notice
+                self.trace.open()
+            except OSError as exc:
+                transport.close()
+                await self._stop_http()
+                raise StartError(f"--record {self.trace.path}: {exc.strerror or exc}") from None
         self.protocol = protocol
         sock = transport.get_extra_info("socket")
         with contextlib.suppress(OSError, AttributeError):  # absorb bursts between ticks (capped by rmem_max)
             sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, RECEIVE_BUFFER_BYTES)
         tick.send = protocol.send
         self._network_setup(sock, log)
-        bound = peer_text(transport.get_extra_info("sockname"))
+        bound = self.bound = peer_text(transport.get_extra_info("sockname"))
         for sig in (signal.SIGINT, signal.SIGTERM):
             loop.add_signal_handler(sig, self._on_signal, sig.name)
         log.info("listening", bind=bound, node=str(self.controller.node.ipd), speed=self.options.speed)
@@ -307,11 +457,15 @@ class Service:
             raise
         finally:
             tick.stop_robot()
+            events.flush()
             for sig in (signal.SIGINT, signal.SIGTERM):
                 loop.remove_signal_handler(sig)
             transport.close()
             if self.trace is not None:
-                self.trace.write({"kind": "end", "t": tick.t, "reason": reason, "ticks": tick.k})
+                # The STOP written on the way out is not a tick (the controller did not compute it,
+                # replay could not reproduce it): the end line says it was sent.
+                end = {"kind": "end", "t": tick.t, "reason": reason, "ticks": tick.k}
+                self.trace.write({**end, "stop_sent": command_to_json(STOP)})
                 self.trace.close()
             with contextlib.suppress(Exception):
                 self.hardware.close()
@@ -322,10 +476,13 @@ class Service:
                     await observer.stop()
             summary = tick.stats.summary()
             summary.pop("histogram")
+            if self.trace is not None:
+                summary["trace"] = {"error": self.trace.error, "lines_dropped": self.trace.lines_dropped}
             log.info(
                 "stopped",
                 reason=reason,
                 queue_overflow=inbox.overflow,
+                dropped_before_tick=dict(inbox.junk),
                 send_errors=protocol.send_errors,
                 counters=dict(self.controller.counters),
                 **summary,

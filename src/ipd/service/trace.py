@@ -12,10 +12,12 @@ the one before, ...); every part starts with its own header line, then the runni
 
 from __future__ import annotations
 
+import contextlib
+import errno
 import json
 import math
 import os
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import fields
 from pathlib import Path
 from typing import IO, Any
@@ -91,8 +93,26 @@ def command_from_json(data: dict[str, float]) -> ActuatorCommand:
     return ActuatorCommand(**data)
 
 
+class TraceExists(FileExistsError):
+    """A trace (or one of its rotated parts) is already at the path and overwriting was not asked for."""
+
+
 class TraceWriter:
-    """Writes the header and tick lines of a trace; rotates at ``max_bytes``."""
+    """Writes the header and tick lines of a trace; rotates at ``max_bytes``.
+
+    ``overwrite=False`` refuses a path where a trace or any of its parts already is (a second
+    service must not wipe the trace a first one is writing); ``overwrite=True`` replaces it and
+    removes its old rotated parts, which would otherwise be read as the new trace's head.
+    ``deferred=True`` opens nothing until :meth:`open` (the service opens its trace only once its
+    sockets are bound, so a failed start leaves no file).
+
+    A write error (a full disk, a removed device) never raises: the 20 Hz tick and the robot's safe
+    behaviour matter more than the record. Recording stops for good, the file is cut back to its
+    last complete line (so it stays readable), ``error`` says why, ``lines_dropped`` counts every
+    line not written since, and ``notify("recording_stopped", ...)`` is called once. Rotation that
+    deletes the oldest part calls ``notify("part_deleted", ...)`` and the next part's header says
+    which ticks are gone (``deleted``, docs/trace_format.md).
+    """
 
     def __init__(
         self,
@@ -101,26 +121,90 @@ class TraceWriter:
         max_bytes: int = DEFAULT_MAX_BYTES,
         backups: int = DEFAULT_BACKUPS,
         fsync: bool = False,
+        *,
+        overwrite: bool = True,
+        deferred: bool = False,
+        notify: Callable[..., None] | None = None,
     ) -> None:
         self.path = Path(path)
         self.header = dict(header or {})
         self.max_bytes = max_bytes
         self.backups = backups
         self.fsync = fsync
+        self.overwrite = overwrite
+        self.notify = notify
         self.part = 0
         self.lines = 0
+        self.error: str | None = None  # why recording stopped; None while recording
+        self.lines_dropped = 0
+        self.deleted: dict[str, int] | None = None  # the ticks rotation has deleted so far
         self.tree = TreeView()  # the running tree as written so far, repeated in each new part
-        self._file: IO[str] = self._open()
+        self._file: IO[bytes] | None = None
+        self._size = 0  # bytes of whole lines in the current part
+        self._first_ticks: dict[int, Any] = {}  # part -> its first tick, to say what a deletion lost
+        if not deferred:
+            self.open()
 
-    def _open(self) -> IO[str]:
-        f = open(self.path, "w", encoding="utf-8")  # noqa: SIM115 - kept open for the run
+    @property
+    def recording(self) -> bool:
+        return self._file is not None and self.error is None
+
+    def open(self) -> None:
+        """Create the trace (no-op once open); raises :class:`TraceExists` or OSError."""
+        if self._file is not None or self.error is not None:
+            return
+        parts = [p for p in trace_parts(self.path) if p.exists()]
+        if parts and not self.overwrite:
+            raise TraceExists(
+                errno.EEXIST, "a trace is already there (give --overwrite to replace it)", str(parts[-1])
+            )
+        for old in parts:
+            if old != self.path:
+                old.unlink()
+        self._file = self._open_part("wb" if self.overwrite else "xb")
+
+    def _open_part(self, mode: str) -> IO[bytes]:
+        f = open(self.path, mode, buffering=0)  # noqa: SIM115 - kept open for the run
         head = {"version": TRACE_VERSION, "kind": "header", "part": self.part, **self.header}
-        f.write(json.dumps(head, separators=(",", ":")) + "\n")
-        f.flush()
+        if self.deleted is not None:
+            head["deleted"] = dict(self.deleted)
+        data = (json.dumps(head, separators=(",", ":")) + "\n").encode()
+        self._size = 0
+        self._file = f
+        if not self._put(data):
+            raise OSError(errno.EIO, self.error or "cannot write the header", str(self.path))
         return f
 
+    def _put(self, data: bytes) -> bool:
+        """Write whole lines with as many write(2) calls as it takes; on an error stop recording."""
+        f = self._file
+        if f is None or self.error is not None:
+            return False
+        try:
+            view = memoryview(data)
+            while view:
+                view = view[f.write(view) or 0 :]
+            if self.fsync:
+                os.fsync(f.fileno())
+        except OSError as exc:
+            self._stop(exc)
+            return False
+        self._size += len(data)
+        return True
+
+    def _stop(self, exc: OSError) -> None:
+        self.error = exc.strerror or str(exc)
+        f, self._file = self._file, None
+        if f is not None:
+            with contextlib.suppress(OSError):
+                os.ftruncate(f.fileno(), self._size)  # drop a half-written line: the file stays readable
+            with contextlib.suppress(OSError):
+                f.close()
+        if self.notify is not None:
+            self.notify("recording_stopped", path=str(self.path), error=self.error, part=self.part)
+
     def write(self, line: dict[str, Any]) -> None:
-        """Write one line (``version`` and ``kind`` are added when missing) and flush it.
+        """Write one line (``version`` and ``kind`` are added when missing); never raises OSError.
 
         A tick line given with ``tree_nodes`` (a tree started on that tick) is written as a ``tree``
         line followed by the tick line without that key."""
@@ -131,38 +215,69 @@ class TraceWriter:
             tree = {"version": TRACE_VERSION, "kind": "tree", "tick": body.get("tick"), "nodes": nodes}
             tree_text = json.dumps(tree, separators=(",", ":"), allow_nan=False) + "\n"
         text = json.dumps(body, separators=(",", ":"), allow_nan=False) + "\n"
-        if self.max_bytes and self._file.tell() + len(tree_text) + len(text) > self.max_bytes and self.lines:
+        if not self.recording:
+            self.lines_dropped += 1
+            return
+        if self.max_bytes and self._size + len(tree_text) + len(text) > self.max_bytes and self.lines:
             self._rotate(body.get("tick"), fresh_tree=nodes is not None)
+            if not self.recording:
+                self.lines_dropped += 1
+                return
         if nodes is not None:
             self.tree.start(nodes)
         if body["kind"] == "tick":
             self.tree.tick(body)
-        self._file.write(tree_text + text)
-        self._file.flush()
-        if self.fsync:
-            os.fsync(self._file.fileno())
+            self._first_ticks.setdefault(self.part, body.get("tick"))
+        if not self._put((tree_text + text).encode()):
+            self.lines_dropped += 1
+            return
         self.lines += 1
 
     def _rotate(self, tick: Any = None, fresh_tree: bool = False) -> None:
+        assert self._file is not None
         self._file.close()
-        for i in range(self.backups - 1, 0, -1):
-            older = self.path.with_name(f"{self.path.name}.{i}")
-            if older.exists():
-                older.replace(self.path.with_name(f"{self.path.name}.{i + 1}"))
-        if self.backups > 0:
-            self.path.replace(self.path.with_name(f"{self.path.name}.1"))
-        self.part += 1
-        self.lines = 0
-        self._file = self._open()
+        self._file = None
+        try:
+            oldest = self.path.with_name(f"{self.path.name}.{self.backups}")
+            if self.backups > 0 and oldest.exists():
+                self._deleting(self.part - self.backups, tick)
+            for i in range(self.backups - 1, 0, -1):
+                older = self.path.with_name(f"{self.path.name}.{i}")
+                if older.exists():
+                    older.replace(self.path.with_name(f"{self.path.name}.{i + 1}"))
+            if self.backups > 0:
+                self.path.replace(self.path.with_name(f"{self.path.name}.1"))
+            else:
+                self._deleting(self.part, tick)
+            self.part += 1
+            self.lines = 0
+            self._open_part("wb")
+        except OSError as exc:
+            if self.error is None:
+                self._stop(exc)
+            return
         if self.tree.nodes is not None and not fresh_tree:
             # A part read alone still knows the running tree: its structure and values so far.
             repeat = {"version": TRACE_VERSION, "kind": "tree", "tick": tick, "repeat": True}
             repeat |= {"nodes": self.tree.nodes, "values": self.tree.values_json()}
-            self._file.write(json.dumps(repeat, separators=(",", ":"), allow_nan=False) + "\n")
+            self._put((json.dumps(repeat, separators=(",", ":"), allow_nan=False) + "\n").encode())
+
+    def _deleting(self, part: int, next_tick: Any) -> None:
+        """Rotation is about to delete ``part``: remember up to which tick the trace is gone."""
+        following = self._first_ticks.get(part + 1, next_tick)
+        self._first_ticks.pop(part, None)
+        previous = self.deleted or {"parts": 0}
+        self.deleted = {"parts": previous["parts"] + 1}
+        if isinstance(following, int):
+            self.deleted["before_tick"] = following
+        if self.notify is not None:
+            self.notify("part_deleted", path=str(self.path), part=part, **self.deleted)
 
     def close(self) -> None:
-        if not self._file.closed:
-            self._file.close()
+        if self._file is not None:
+            with contextlib.suppress(OSError):
+                self._file.close()
+            self._file = None
 
     def __enter__(self) -> TraceWriter:
         return self
@@ -255,24 +370,39 @@ def trace_parts(path: str | os.PathLike[str]) -> list[Path]:
     return [*reversed(parts), base]
 
 
-def read_trace(path: str | os.PathLike[str], follow_rotation: bool = True) -> Iterator[dict[str, Any]]:
+def read_trace(
+    path: str | os.PathLike[str],
+    follow_rotation: bool = True,
+    on_cut: Callable[[str], None] | None = None,
+) -> Iterator[dict[str, Any]]:
     """Every line of a trace in order (headers included), as dicts.
 
     Raises :class:`TraceError` naming the file and line for anything that is not a trace line of a
-    known version. A last line cut short by a crash is reported too (the caller decides).
+    known version. The newest part's last line cut short (a crash, a full disk or SIGKILL in the
+    middle of a write: it has no newline and is not JSON) is an error too unless ``on_cut`` is
+    given: then it is dropped, ``on_cut`` is told what was dropped, and every complete line before
+    it is kept. A cut line anywhere else is still an error.
     """
     files = trace_parts(path) if follow_rotation else [Path(path)]
-    for file in files:
+    for index, file in enumerate(files):
         try:
-            handle = open(file, encoding="utf-8")  # noqa: SIM115
+            handle = open(file, "rb")  # noqa: SIM115
         except OSError as exc:
             raise TraceError(f"{file}: {exc.strerror or exc}") from None
+        newest = index == len(files) - 1
         with handle:
-            for number, text in enumerate(handle, start=1):
+            for number, raw in enumerate(handle, start=1):
                 try:
-                    line = json.loads(text)
-                except ValueError:
-                    raise TraceError(f"{file}:{number}: not a JSON line") from None
+                    line = json.loads(raw.decode("utf-8"))
+                except ValueError:  # UnicodeDecodeError is a ValueError
+                    if newest and on_cut is not None and not raw.endswith(b"\n"):
+                        on_cut(
+                            f"{file}:{number}: dropped the last line, cut short at {len(raw)} bytes "
+                            "(the writer was stopped mid-line: a crash, a full disk or a kill)"
+                        )
+                        return
+                    what = "not a JSON line" if raw.endswith(b"\n") or not newest else "a cut last line"
+                    raise TraceError(f"{file}:{number}: {what}") from None
                 if not isinstance(line, dict) or line.get("version") != TRACE_VERSION:
                     older = isinstance(line, dict) and line.get("version") == 1
                     raise TraceError(
