@@ -147,11 +147,18 @@ def _stairs(text: str, whole_inches: bool) -> Any:
     if len(parts) != 4:
         raise ArgError(f"wants RISE,RUN,STEPS,HEADING, got {text!r}")
     try:
-        rise, run, heading = (_number(parts[i]) for i in (0, 1, 3))
-        steps = integer()(parts[2])
-        return stair_params(rise, run, steps, heading, whole_inches=whole_inches)
+        values = []
+        for name, part, parse in zip(("rise", "run", "steps", "heading"), parts, _STAIR_PARTS, strict=True):
+            try:
+                values.append(parse(part))
+            except ArgError as exc:
+                raise ArgError(f"{name} {exc}") from None
+        return stair_params(*values, whole_inches=whole_inches)
     except (ArgError, UsageError) as exc:
         raise ArgError(f"{text!r}: {exc}") from None
+
+
+_STAIR_PARTS = (_number, _number, integer(), _number)
 
 
 def stairs(text: str) -> Any:
