@@ -120,7 +120,9 @@ def test_ipd_send_faces(tmp_path):
         code, (reply,) = send(
             "set-behavior", "3", "--rise", "7", "--run", "11", "--steps", "3", "--heading", "0"
         )
-        assert code == 1 and reply == {"message": "SetBehavior", "accepted": False}
+        assert code == 1 and reply["message"] == "SetBehavior" and reply["accepted"] is False
+        # The reason, read from the service's own status page (absent when 8080 was not free for it).
+        assert reply.get("reason", "behaviour 3 is not defined").startswith("behaviour 3 is not defined")
         code, lines = send("subscribe", "status", "--rate", "10", "--count", "3")
         assert code == 0 and lines[0]["message"] == "ConfirmServiceConnection" and len(lines) == 4
         assert all(line["header"]["service_connection"] for line in lines[1:])
