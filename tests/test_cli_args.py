@@ -175,7 +175,6 @@ def test_output_paths_follow_one_rule(tmp_path):
         (["plot", str(trace), "-o", str(tmp_path / "adir")], "no suffix"),
         (["plot", str(trace), "-o", "/dev/full"], "no suffix"),
         (["plot", str(trace), "-o", str(tmp_path / "x.jpg")], "unknown suffix .jpg"),
-        (["plot", str(trace), "-o", str(tmp_path / "x.png"), "--format", "svg"], "contradicts --format svg"),
         (["dot", "--trace", str(trace), "-o", str(tmp_path / "x.pdf")], "unknown suffix .pdf"),
         (["dot", "--trace", str(trace), "-o", str(tmp_path / "no" / "x.dot")], "does not exist"),
         (["run", "--record", str(tmp_path / "nonexist" / "dir" / "x.jsonl")], "does not exist"),

@@ -127,9 +127,9 @@ def test_the_mcap_replays_draws_and_plots_like_the_trace(
 @pytest.mark.parametrize(
     ("output", "why"),
     [
-        ("climb.txt", "suffix must be .mcap"),
-        ("missing/dir/climb.mcap", "no directory"),
-        ("adir.mcap", "is a directory"),
+        ("climb.txt", "unknown suffix .txt (this writes .mcap)"),
+        ("missing/dir/climb.mcap", "does not exist"),
+        ("adir.mcap", "is a folder"),
     ],
 )
 def test_a_bad_output_path_is_one_line_and_exit_2(

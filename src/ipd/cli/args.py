@@ -6,9 +6,9 @@ infinity, nothing out of the range the value means something in, an integer wher
 carried as one. Each range says why it is what it is.
 
 Output files follow one rule (:func:`output_file`, README "Output files"): the format is ``--format``
-or else the file's suffix; an unknown or missing suffix is an error, as is a suffix that contradicts
-``--format``; the parent folder must exist (nothing is created on the way); the file is written at
-exactly the path given (no suffix added).
+or else the file's suffix; without ``--format`` an unknown or missing suffix is an error; the parent
+folder must exist (nothing is created on the way); the file is written at exactly the path given (no
+suffix added).
 """
 
 from __future__ import annotations
@@ -220,8 +220,6 @@ def output_file(
         if suffix not in formats:
             raise UsageError(f"{flag} {path}: unknown suffix .{suffix} (this writes {known})")
         fmt = suffix
-    elif suffix and suffix != fmt:
-        raise UsageError(f"{flag} {path}: the suffix .{suffix} contradicts --format {fmt}")
     _parent_exists(p, flag, path)
     if p.is_dir():
         raise UsageError(f"{flag} {path}: is a folder")

@@ -30,19 +30,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def output_format(path: str, given: str | None) -> str:
-    """The format of ``path`` by the rule above; a UsageError for a path that breaks it."""
-    out = Path(path)
-    if given is None:
-        suffix = out.suffix.lower().lstrip(".")
-        if suffix not in FORMATS:
-            raise UsageError(f"-o {path}: the suffix must be .mcap (or give --format mcap)")
-        given = suffix
-    if out.is_dir():
-        raise UsageError(f"-o {path}: is a directory")
-    parent = out.parent if str(out.parent) else Path(".")
-    if not parent.is_dir():
-        raise UsageError(f"-o {path}: no directory {parent}")
-    return given
+    """The format of ``path`` by the rule above (``ipd.cli.args.output_file``, every verb's); a
+    UsageError for a path that breaks it."""
+    from ipd.cli.args import output_file
+
+    return output_file(path, FORMATS, given)[1]
 
 
 def run(args: argparse.Namespace) -> int:
