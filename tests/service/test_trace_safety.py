@@ -321,8 +321,9 @@ def test_a_udp_flood_of_garbage_is_counted_not_recorded_one_by_one(tmp_path):
     stopped = next(x for x in service.log_lines() if x["event"] == "stopped")
     dropped = sum(stopped["dropped_before_tick"].values())  # the kernel may drop more, uncounted
     assert dropped > 0 and dropped + stopped["queue_overflow"] <= sent
-    lines = [line for line in read_trace(trace) if line["kind"] == "tick"]
-    noted = [line["inbound_dropped"] for line in lines if "inbound_dropped" in line]
+    every = list(read_trace(trace))
+    lines = [line for line in every if line["kind"] == "tick"]
+    noted = [line["inbound_dropped"] for line in every if "inbound_dropped" in line]  # the end line too
     assert sum(n.get("malformed", 0) + n.get("unroutable", 0) for n in noted) == dropped
     samples = [s for n in noted for s in n["sample"]]
     seconds = {int(s["t"]) for s in samples}

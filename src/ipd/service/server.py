@@ -465,7 +465,8 @@ class Service:
                 # The STOP written on the way out is not a tick (the controller did not compute it,
                 # replay could not reproduce it): the end line says it was sent.
                 end = {"kind": "end", "t": tick.t, "reason": reason, "ticks": tick.k}
-                self.trace.write({**end, "stop_sent": command_to_json(STOP)})
+                # Datagrams dropped after the last tick are counted here, so none is missing.
+                self.trace.write(inbox.annotate({**end, "stop_sent": command_to_json(STOP)}))
                 self.trace.close()
             with contextlib.suppress(Exception):
                 self.hardware.close()
