@@ -17,6 +17,7 @@ import errno
 import json
 import math
 import os
+import re
 from collections.abc import Callable, Iterator
 from dataclasses import fields
 from pathlib import Path
@@ -30,6 +31,9 @@ DEFAULT_BACKUPS = 20
 
 _FRAME_FIELDS = tuple(f.name for f in fields(SensorFrame))
 _AGE_FIELDS = frozenset(name for name in _FRAME_FIELDS if name.endswith("_age_s"))
+
+
+_BINARY = re.compile(rb"[\x00-\x08\x0b\x0c\x0e-\x1f]")  # control bytes no JSON line holds
 
 
 class TraceError(ValueError):
@@ -393,7 +397,11 @@ def read_trace(
         with handle:
             for number, raw in enumerate(handle, start=1):
                 try:
+                    if _BINARY.search(raw):  # JSON escapes every control character: not a trace
+                        raise TraceError(f"{file}:{number}: not a text file")
                     line = json.loads(raw.decode("utf-8"))
+                except TraceError:
+                    raise
                 except ValueError:  # UnicodeDecodeError is a ValueError
                     if newest and on_cut is not None and not raw.endswith(b"\n"):
                         on_cut(
