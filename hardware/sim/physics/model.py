@@ -54,6 +54,17 @@ FLIPPER_RAMP_S = 0.03
 # the inertia behind the contact, so a light wheel creeps backwards on a loaded nosing.
 FLIPPER_ARMATURE = 5.0
 WHEEL_ARMATURE = 1.0
+# Skid steer: a rubber track slides sideways far more easily than it grips lengthwise. Lengthwise
+# the cleats shear the surface (the tread's friction mu governs); sideways the belt scrubs, its
+# cleats riding over the surface and its pads flexing, at a lateral resistance coefficient mu_t of
+# ~0.3 for a cleated rubber belt on concrete or carpet (engineering estimate, the low end of the
+# 0.3-0.7 lateral resistance coefficients skid-steer analyses use for tracks on firm ground, e.g.
+# Wong, Theory of Ground Vehicles, ch. 7). A skid-steered vehicle turns in place only if
+# mu_t L / 4 < mu B / 2, i.e. mu_t / mu < 2 B / L (0.85 for 40 in belts on a 17 in gauge, 0.47 with
+# the flippers down, 72 in); isotropic contact friction makes mu_t = mu and pins it. Each wheel
+# therefore rolls sideways on a passive hinge against a Coulomb torque (scrub_torque_nm).
+LATERAL_SCRUB = 0.3
+SCRUB_ARMATURE = 1.0  # kg m^2: a small reflected inertia keeps the sideways roll well conditioned
 TIMESTEP_S = 0.01  # 5 steps a 20 Hz tick; contact time constant 0.02 s = 2 steps (MuJoCo's minimum)
 SOLVER_ITERATIONS = 8  # Newton converges in 1-3 here
 # Contact filtering (MuJoCo collides a pair when contype & conaffinity matches either way): robot
@@ -94,6 +105,15 @@ def layout(profile: PlatformProfile) -> Layout:
     )
 
 
+def scrub_torque_nm(p: PlatformProfile) -> float:
+    """The Coulomb torque on each wheel's sideways roll: a uniformly loaded belt pair resists a turn
+    in place with mu_t W L / 4 (the lateral scrub integrated along both belts); on flat ground the
+    model bears on its four end rollers, at L / 2, so each gives mu_t W / 16 sideways for the same
+    scrub moment (the contact's friction caps it at mu N where a wheel carries less)."""
+    weight_n = p.mass_lb * LB * 9.81
+    return LATERAL_SCRUB * weight_n / 16.0 * p.track_radius_in * IN
+
+
 def _f(*v: float) -> str:
     return " ".join(f"{x:.6g}" for x in v)
 
@@ -111,6 +131,7 @@ def robot_mjcf(profile: PlatformProfile, lay: Layout) -> tuple[str, str]:
     izz = m_chassis * (lx**2 + wy**2) / 12.0
     com = (p.com_forward_in * IN, 0.0, p.com_height_in * IN)
     belly_z = (p.belly_clearance_in + p.chassis_height_in / 2.0) * IN
+    scrub = scrub_torque_nm(p)
     body = [
         '<body name="chassis" pos="0 0 0">',
         '<freejoint name="root"/>',
@@ -129,7 +150,7 @@ def robot_mjcf(profile: PlatformProfile, lay: Layout) -> tuple[str, str]:
         for i, x in enumerate(lay.main_wheels_x_in):
             name = f"w{side}{i}"
             end = i in (0, last)
-            body.append(_wheel(name, (x * IN, y * IN, r), r if end else r - IDLER_SAG_IN * IN, end))
+            body.append(_wheel(name, (x * IN, y * IN, r), r if end else r - IDLER_SAG_IN * IN, end, scrub))
             acts.append(_servo(name, WHEEL_KV, BELT_RAMP_S))
     # Flippers: hinge at the axle (z = r above the contact line); + raises the tip.
     m_axle = (lay.half_length_in * IN, 0.0, r)
@@ -158,7 +179,9 @@ def robot_mjcf(profile: PlatformProfile, lay: Layout) -> tuple[str, str]:
                 name = f"{which[0]}{side}{j}"
                 end = j == tip
                 body.append(
-                    _wheel(name, (sign * d * IN, y * IN, 0.0), r if end else r - IDLER_SAG_IN * IN, end)
+                    _wheel(
+                        name, (sign * d * IN, y * IN, 0.0), r if end else r - IDLER_SAG_IN * IN, end, scrub
+                    )
                 )
                 acts.append(_servo(name, WHEEL_KV, BELT_RAMP_S))
         body.append("</body>")
@@ -167,9 +190,13 @@ def robot_mjcf(profile: PlatformProfile, lay: Layout) -> tuple[str, str]:
     return "\n".join(body), "\n".join(acts)
 
 
-def _wheel(name: str, pos: tuple[float, float, float], r: float, floor: bool) -> str:
+def _wheel(name: str, pos: tuple[float, float, float], r: float, floor: bool, scrub_nm: float) -> str:
+    """A belt wheel: driven about its axle (y), and free to roll sideways about x against a
+    Coulomb torque ``scrub_nm`` (the belt's lateral scrub, see LATERAL_SCRUB)."""
     return (
         f'<body name="{name}" pos="{_f(*pos)}">'
+        f'<joint name="{name}_scrub" type="hinge" axis="1 0 0" frictionloss="{scrub_nm:.6g}" '
+        f'armature="{SCRUB_ARMATURE}"/>'
         f'<joint name="{name}" type="hinge" axis="0 1 0" armature="{WHEEL_ARMATURE}"/>'
         f'<geom name="{name}" type="sphere" size="{r:.6g}" mass="{WHEEL_MASS_KG}" '
         f"{_ROBOT_FLOOR if floor else _ROBOT} "

@@ -174,6 +174,16 @@ class PhysicsRobot:
             n: m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)] for n in ("front", "rear")
         }
         self._act = {n: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, n) for n in ("front", "rear")}
+        # The wheels' sideways-roll angles: a sphere looks the same at any, so each tick they are set
+        # back to zero, keeping the axle (the drive direction) in the chassis's xz plane.
+        self._scrub = np.array(
+            [
+                m.jnt_qposadr[j]
+                for j in range(m.njnt)
+                if (mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j) or "").endswith("_scrub")
+            ],
+            dtype=int,
+        )
         acts = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, i) for i in range(m.nu)]
         self._left = np.array([i for i, a in enumerate(acts) if a[1] == "L" and a not in ("front", "rear")])
         self._right = np.array([i for i, a in enumerate(acts) if a[1] == "R" and a not in ("front", "rear")])
@@ -268,6 +278,7 @@ class PhysicsRobot:
                 # MuJoCo reset the state to the model's origin: the run is over, say so.
                 raise PhysicsUnstable(f"MuJoCo reported an unstable simulation at t = {t1:.2f} s")
             self._step = target
+            self.d.qpos[self._scrub] = 0.0
             v = self.link.effective.linear_x_pct * 0.01 * self.profile.max_speed_in_s
             self._odometer += abs(v) * (t1 - self._t)
         self._t = max(self._t, t1)
