@@ -6,7 +6,7 @@ Bodies (SI units in the MJCF; every number comes from the ``PlatformProfile``):
   kinematic world's C), x forward, z up. Its inertia is a box of the deck's size with the whole mass
   less the flippers' at ``(com_forward_in, 0, com_height_in)``. Its belly box collides.
 * Main tracks: on each side a row of small wheels (spheres of ``track_radius_in``) on hinge joints,
-  axle to axle, every ~3 in, so a nosing between two wheels pokes in less than 0.4 in: the belt's
+  axle to axle, every 1.5 in, so a nosing between two wheels pokes in less than 0.1 in: the belt's
   stiffness. Each wheel has a velocity servo at the side's belt speed.
 * Front and rear flipper pairs: one hinge each at the front / rear axle (+ raises the tip), range
   ``flipper_min_deg..flipper_max_deg``, a velocity servo at ``flipper_rate_deg_s`` per 100 %
@@ -29,9 +29,9 @@ from ipd.core.profile import PlatformProfile
 from ipd.hardware.sim.physics.stairs import IN, Flight
 
 LB = 0.45359237  # kg per lb
-WHEEL_PITCH_IN = (
-    1.0  # wheel spacing: a nosing between two wheels pokes in 0.04 in, its normal tilts <= 10 deg
-)
+# Wheel spacing: a nosing between two 3 in wheels pokes in 0.09 in, its normal tilts <= 15 deg; at
+# 2 in (0.17 in) the belt catches on loaded nosings and the climb stalls.
+WHEEL_PITCH_IN = 1.5
 # Idlers sit this far inside the belt line, the end rollers on it: on flat ground a belt bears on its
 # end rollers (8 contacts for the robot, not 48, which is most of the step's cost) and a nosing pressing
 # the belt between them meets an idler after 0.1 in.
@@ -53,6 +53,9 @@ FLIPPER_RAMP_S = 0.03
 # Physically there, and it matters: MuJoCo's friction is a soft constraint whose stiffness scales with
 # the inertia behind the contact, so a light wheel creeps backwards on a loaded nosing.
 FLIPPER_ARMATURE = 5.0
+# The flipper's end stops are steel on steel: a harder constraint impedance than MuJoCo's default
+# (0.9-0.95) keeps the servo's push from sinking the flipper more than ~1 deg past them.
+FLIPPER_STOP_SOLIMP = "0.99 0.99 0.001"
 WHEEL_ARMATURE = 1.0
 # Skid steer: a rubber track slides sideways far more easily than it grips lengthwise. Lengthwise
 # the cleats shear the surface (the tread's friction mu governs); sideways the belt scrubs, its
@@ -65,8 +68,11 @@ WHEEL_ARMATURE = 1.0
 # therefore rolls sideways on a passive hinge against a Coulomb torque (scrub_torque_nm).
 LATERAL_SCRUB = 0.3
 SCRUB_ARMATURE = 1.0  # kg m^2: a small reflected inertia keeps the sideways roll well conditioned
-TIMESTEP_S = 0.01  # 5 steps a 20 Hz tick; contact time constant 0.02 s = 2 steps (MuJoCo's minimum)
-SOLVER_ITERATIONS = 8  # Newton converges in 1-3 here
+TIMESTEP_S = 0.0125  # 4 steps a 20 Hz tick
+# Contact time constant: MuJoCo wants at least 2 steps (its default 0.02 s needs a 0.01 s step); at
+# 0.025 s a loaded contact settles within ~0.1 mm, far inside the belt's own compliance.
+CONTACT_TIMECONST_S = 2 * TIMESTEP_S
+SOLVER_ITERATIONS = 4  # Newton converges in 1-3 here; a cap, not a target
 # Contact filtering (MuJoCo collides a pair when contype & conaffinity matches either way): robot
 # geoms collide with the stairs, never with each other; only the end rollers and the belly with the
 # flat floor, which can never press a belt between its rollers (an idler-floor pair is a narrow-phase
@@ -161,7 +167,7 @@ def robot_mjcf(profile: PlatformProfile, lay: Layout) -> tuple[str, str]:
         body.append(f'<body name="{which}_flipper" pos="{_f(sign * m_axle[0], 0, m_axle[2])}">')
         body.append(
             f'<joint name="{which}" type="hinge" axis="{axis}" range="{lo} {hi}" limited="true" '
-            f'armature="{FLIPPER_ARMATURE}"/>'
+            f'armature="{FLIPPER_ARMATURE}" solimplimit="{FLIPPER_STOP_SOLIMP}"/>'
         )
         izz_f = m_flip * lf**2 / 3.0
         body.append(
@@ -232,6 +238,7 @@ def world_mjcf(profile: PlatformProfile, flight: Flight) -> str:
 <option timestep="{TIMESTEP_S}" integrator="implicitfast" iterations="{SOLVER_ITERATIONS}" ls_iterations="4"
         cone="pyramidal" gravity="0 0 -9.81"/>
 <size memory="8M"/>
+<default><geom solref="{CONTACT_TIMECONST_S} 1"/></default>
 <visual><global offwidth="960" offheight="540"/></visual>
 <worldbody>
 <light pos="0 -3 4" dir="0 0.6 -0.8"/>
