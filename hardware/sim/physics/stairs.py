@@ -44,6 +44,10 @@ class StairOptions:
     floor_friction: float = 1.0  # the floor below and nothing else
     landing_depth_in: float = 120.0  # from the last nosing to the landing's back wall
     width_in: float = 44.0  # IBC 1011.2 minimum clear width
+    # The top landing is a hall or corridor wider than the flight (IBC 1011.6: at least the flight's
+    # width): 120 in lets the 72 in robot (flippers in line) stand at any heading on it, as the
+    # floor at the foot does, where the walls end with the flight.
+    landing_width_in: float = 120.0
     left: Side = "wall"
     right: Side = "wall"
 
@@ -113,10 +117,33 @@ class Flight:
             s = ((x1 - x0) / 2 * IN, (y1 - y0) / 2 * IN, (z1 - z0) / 2 * IN)
             out.append((name, "box", c, s, mu))
 
+        half_land = max(half_w, o.landing_width_in / 2.0)
         for k in range(1, p.steps + 1):
             x = self.riser_x_in(k)
             x_end = x + p.run_in if k < p.steps else self.end_x_in
             top = k * p.rise_in
+            if k == p.steps:  # the landing
+                box(f"tread{k}", x - o.overhang_in + rn, x_end, top - t, top, -half_land, half_land)
+                box(
+                    f"riser{k}",
+                    x,
+                    x + RISER_THICKNESS_IN,
+                    (k - 1) * p.rise_in - (t if k > 1 else 0.0),
+                    top - t,
+                )
+                if rn > 0.0:
+                    out.append(
+                        (
+                            f"nosing{k}",
+                            "cylinder",
+                            ((x - o.overhang_in + rn) * IN, 0.0, (top - rn) * IN),
+                            (rn * IN, half_land * IN),
+                            mu,
+                        )
+                    )
+                    if t > rn:
+                        box(f"nosefill{k}", x - o.overhang_in, x - o.overhang_in + rn, top - t, top - rn)
+                continue
             # The riser face as a slab 1 in deep: a solid column under each tread would put every
             # wheel above the flight inside some geom's bounding box (a narrow-phase test each step).
             box(f"riser{k}", x, x + RISER_THICKNESS_IN, (k - 1) * p.rise_in - (t if k > 1 else 0.0), top - t)
@@ -135,18 +162,28 @@ class Flight:
                 if t > rn:
                     box(f"nosefill{k}", xn, xn + rn, top - t, top - rn)
         z_land = p.steps * p.rise_in
-        box("backwall", self.end_x_in, self.end_x_in + 6.0, 0.0, z_land + WALL_HEIGHT_IN)
-        x_lo, x_hi = -96.0, self.end_x_in
+        box(
+            "backwall",
+            self.end_x_in,
+            self.end_x_in + 6.0,
+            0.0,
+            z_land + WALL_HEIGHT_IN,
+            -half_land,
+            half_land,
+        )
+        # Side walls: beside the flight from riser 1 to the landing's edge (a stairwell), then
+        # beside the wider landing; the floor at the foot is open.
+        x_edge = self.landing_edge_x_in
         for side, sign in ((o.left, 1.0), (o.right, -1.0)):
-            if side == "wall":
-                y0, y1 = (half_w, half_w + 6.0) if sign > 0 else (-half_w - 6.0, -half_w)
-                box(
-                    f"wall_{'left' if sign > 0 else 'right'}",
-                    x_lo,
-                    x_hi,
-                    0.0,
-                    z_land + WALL_HEIGHT_IN,
-                    y0,
-                    y1,
-                )
+            if side != "wall":
+                continue
+            name = f"wall_{'left' if sign > 0 else 'right'}"
+            for suffix, x0, x1, hw in (
+                ("", 0.0, x_edge, half_w),
+                ("_landing", x_edge, self.end_x_in, half_land),
+            ):
+                if x1 <= x0:
+                    continue
+                y0, y1 = (hw, hw + 6.0) if sign > 0 else (-hw - 6.0, -hw)
+                box(name + suffix, x0, x1, 0.0, z_land + WALL_HEIGHT_IN, y0, y1)
         return out
