@@ -111,10 +111,24 @@ def test_the_tcm2_tilt_errs_while_the_chassis_accelerates():
     assert frame.pitch_deg == pytest.approx(robot.truth.pitch_deg, abs=0.3)
 
 
-def test_skid_steer_turns_the_heading_clockwise_for_positive_rotation():
-    robot = PhysicsRobot(FLIGHT, "ascend", seed=1, noise=SimNoise.none(), start_offset_in=48.0)
-    drive(robot, ActuatorCommand(0.0, 100.0, 0.0, 0.0), 0.0, 2.0)
-    assert 5.0 < robot.truth.skew_deg < 60.0
+def test_skid_steer_turns_in_place_near_the_embedded_controllers_rate():
+    """The belts scrub sideways (mu_t < mu): 100 % rotation turns clockwise within a factor 1.5 of
+    the profile's max_turn_rate_deg_s, as a real skid-steered robot does, not pinned by friction."""
+    open_floor = StairOptions(left="open", right="open")
+    robot = PhysicsRobot(
+        FLIGHT, "ascend", seed=1, noise=SimNoise.none(), start_offset_in=60.0, options=open_floor
+    )
+    drive(robot, ActuatorCommand(0.0, 100.0, 0.0, 0.0), 0.0, 2.0)  # link delay and the belts' ramp
+    s1 = robot.truth.skew_deg
+    drive(robot, ActuatorCommand(0.0, 100.0, 0.0, 0.0), 2.05, 5.0)
+    rate = (robot.truth.skew_deg - s1) / 3.0
+    assert ANDROS.max_turn_rate_deg_s / 1.5 < rate < ANDROS.max_turn_rate_deg_s * 1.5
+
+
+def test_a_skewed_start_on_the_landing_stands_clear_of_the_walls():
+    robot = PhysicsRobot(FLIGHT, "descend", seed=1, start_heading_deg=FLIGHT.heading_deg + 75.0)
+    drive(robot, STOP, 0.0, 1.0)
+    assert not kinds(robot) and robot.truth.on_landing
 
 
 @pytest.mark.slow
