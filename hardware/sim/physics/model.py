@@ -6,7 +6,7 @@ Bodies (SI units in the MJCF; every number comes from the ``PlatformProfile``):
   kinematic world's C), x forward, z up. Its inertia is a box of the deck's size with the whole mass
   less the flippers' at ``(com_forward_in, 0, com_height_in)``. Its belly box collides.
 * Main tracks: on each side a row of small wheels (spheres of ``track_radius_in``) on hinge joints,
-  axle to axle, every ~3 in, so a nosing between two wheels pokes in less than 0.4 in: the belt's
+  axle to axle, every 1.5 in, so a nosing between two wheels pokes in less than 0.1 in: the belt's
   stiffness. Each wheel has a velocity servo at the side's belt speed.
 * Front and rear flipper pairs: one hinge each at the front / rear axle (+ raises the tip), range
   ``flipper_min_deg..flipper_max_deg``, a velocity servo at ``flipper_rate_deg_s`` per 100 %
@@ -29,9 +29,9 @@ from ipd.core.profile import PlatformProfile
 from ipd.hardware.sim.physics.stairs import IN, Flight
 
 LB = 0.45359237  # kg per lb
-WHEEL_PITCH_IN = (
-    1.0  # wheel spacing: a nosing between two wheels pokes in 0.04 in, its normal tilts <= 10 deg
-)
+# Wheel spacing: a nosing between two 3 in wheels pokes in 0.09 in, its normal tilts <= 15 deg; at
+# 2 in (0.17 in) the belt catches on loaded nosings and the climb stalls.
+WHEEL_PITCH_IN = 1.5
 # Idlers sit this far inside the belt line, the end rollers on it: on flat ground a belt bears on its
 # end rollers (8 contacts for the robot, not 48, which is most of the step's cost) and a nosing pressing
 # the belt between them meets an idler after 0.1 in.
@@ -53,9 +53,26 @@ FLIPPER_RAMP_S = 0.03
 # Physically there, and it matters: MuJoCo's friction is a soft constraint whose stiffness scales with
 # the inertia behind the contact, so a light wheel creeps backwards on a loaded nosing.
 FLIPPER_ARMATURE = 5.0
+# The flipper's end stops are steel on steel: a harder constraint impedance than MuJoCo's default
+# (0.9-0.95) keeps the servo's push from sinking the flipper more than ~1 deg past them.
+FLIPPER_STOP_SOLIMP = "0.99 0.99 0.001"
 WHEEL_ARMATURE = 1.0
-TIMESTEP_S = 0.01  # 5 steps a 20 Hz tick; contact time constant 0.02 s = 2 steps (MuJoCo's minimum)
-SOLVER_ITERATIONS = 8  # Newton converges in 1-3 here
+# Skid steer: a rubber track slides sideways far more easily than it grips lengthwise. Lengthwise
+# the cleats shear the surface (the tread's friction mu governs); sideways the belt scrubs, its
+# cleats riding over the surface and its pads flexing, at a lateral resistance coefficient mu_t of
+# ~0.3 for a cleated rubber belt on concrete or carpet (engineering estimate, the low end of the
+# 0.3-0.7 lateral resistance coefficients skid-steer analyses use for tracks on firm ground, e.g.
+# Wong, Theory of Ground Vehicles, ch. 7). A skid-steered vehicle turns in place only if
+# mu_t L / 4 < mu B / 2, i.e. mu_t / mu < 2 B / L (0.85 for 40 in belts on a 17 in gauge, 0.47 with
+# the flippers down, 72 in); isotropic contact friction makes mu_t = mu and pins it. Each wheel
+# therefore rolls sideways on a passive hinge against a Coulomb torque (scrub_torque_nm).
+LATERAL_SCRUB = 0.3
+SCRUB_ARMATURE = 1.0  # kg m^2: a small reflected inertia keeps the sideways roll well conditioned
+TIMESTEP_S = 0.0125  # 4 steps a 20 Hz tick
+# Contact time constant: MuJoCo wants at least 2 steps (its default 0.02 s needs a 0.01 s step); at
+# 0.025 s a loaded contact settles within ~0.1 mm, far inside the belt's own compliance.
+CONTACT_TIMECONST_S = 2 * TIMESTEP_S
+SOLVER_ITERATIONS = 4  # Newton converges in 1-3 here; a cap, not a target
 # Contact filtering (MuJoCo collides a pair when contype & conaffinity matches either way): robot
 # geoms collide with the stairs, never with each other; only the end rollers and the belly with the
 # flat floor, which can never press a belt between its rollers (an idler-floor pair is a narrow-phase
@@ -94,6 +111,15 @@ def layout(profile: PlatformProfile) -> Layout:
     )
 
 
+def scrub_torque_nm(p: PlatformProfile) -> float:
+    """The Coulomb torque on each wheel's sideways roll: a uniformly loaded belt pair resists a turn
+    in place with mu_t W L / 4 (the lateral scrub integrated along both belts); on flat ground the
+    model bears on its four end rollers, at L / 2, so each gives mu_t W / 16 sideways for the same
+    scrub moment (the contact's friction caps it at mu N where a wheel carries less)."""
+    weight_n = p.mass_lb * LB * 9.81
+    return LATERAL_SCRUB * weight_n / 16.0 * p.track_radius_in * IN
+
+
 def _f(*v: float) -> str:
     return " ".join(f"{x:.6g}" for x in v)
 
@@ -111,6 +137,7 @@ def robot_mjcf(profile: PlatformProfile, lay: Layout) -> tuple[str, str]:
     izz = m_chassis * (lx**2 + wy**2) / 12.0
     com = (p.com_forward_in * IN, 0.0, p.com_height_in * IN)
     belly_z = (p.belly_clearance_in + p.chassis_height_in / 2.0) * IN
+    scrub = scrub_torque_nm(p)
     body = [
         '<body name="chassis" pos="0 0 0">',
         '<freejoint name="root"/>',
@@ -129,7 +156,7 @@ def robot_mjcf(profile: PlatformProfile, lay: Layout) -> tuple[str, str]:
         for i, x in enumerate(lay.main_wheels_x_in):
             name = f"w{side}{i}"
             end = i in (0, last)
-            body.append(_wheel(name, (x * IN, y * IN, r), r if end else r - IDLER_SAG_IN * IN, end))
+            body.append(_wheel(name, (x * IN, y * IN, r), r if end else r - IDLER_SAG_IN * IN, end, scrub))
             acts.append(_servo(name, WHEEL_KV, BELT_RAMP_S))
     # Flippers: hinge at the axle (z = r above the contact line); + raises the tip.
     m_axle = (lay.half_length_in * IN, 0.0, r)
@@ -140,7 +167,7 @@ def robot_mjcf(profile: PlatformProfile, lay: Layout) -> tuple[str, str]:
         body.append(f'<body name="{which}_flipper" pos="{_f(sign * m_axle[0], 0, m_axle[2])}">')
         body.append(
             f'<joint name="{which}" type="hinge" axis="{axis}" range="{lo} {hi}" limited="true" '
-            f'armature="{FLIPPER_ARMATURE}"/>'
+            f'armature="{FLIPPER_ARMATURE}" solimplimit="{FLIPPER_STOP_SOLIMP}"/>'
         )
         izz_f = m_flip * lf**2 / 3.0
         body.append(
@@ -158,7 +185,9 @@ def robot_mjcf(profile: PlatformProfile, lay: Layout) -> tuple[str, str]:
                 name = f"{which[0]}{side}{j}"
                 end = j == tip
                 body.append(
-                    _wheel(name, (sign * d * IN, y * IN, 0.0), r if end else r - IDLER_SAG_IN * IN, end)
+                    _wheel(
+                        name, (sign * d * IN, y * IN, 0.0), r if end else r - IDLER_SAG_IN * IN, end, scrub
+                    )
                 )
                 acts.append(_servo(name, WHEEL_KV, BELT_RAMP_S))
         body.append("</body>")
@@ -167,9 +196,13 @@ def robot_mjcf(profile: PlatformProfile, lay: Layout) -> tuple[str, str]:
     return "\n".join(body), "\n".join(acts)
 
 
-def _wheel(name: str, pos: tuple[float, float, float], r: float, floor: bool) -> str:
+def _wheel(name: str, pos: tuple[float, float, float], r: float, floor: bool, scrub_nm: float) -> str:
+    """A belt wheel: driven about its axle (y), and free to roll sideways about x against a
+    Coulomb torque ``scrub_nm`` (the belt's lateral scrub, see LATERAL_SCRUB)."""
     return (
         f'<body name="{name}" pos="{_f(*pos)}">'
+        f'<joint name="{name}_scrub" type="hinge" axis="1 0 0" frictionloss="{scrub_nm:.6g}" '
+        f'armature="{SCRUB_ARMATURE}"/>'
         f'<joint name="{name}" type="hinge" axis="0 1 0" armature="{WHEEL_ARMATURE}"/>'
         f'<geom name="{name}" type="sphere" size="{r:.6g}" mass="{WHEEL_MASS_KG}" '
         f"{_ROBOT_FLOOR if floor else _ROBOT} "
@@ -205,6 +238,7 @@ def world_mjcf(profile: PlatformProfile, flight: Flight) -> str:
 <option timestep="{TIMESTEP_S}" integrator="implicitfast" iterations="{SOLVER_ITERATIONS}" ls_iterations="4"
         cone="pyramidal" gravity="0 0 -9.81"/>
 <size memory="8M"/>
+<default><geom solref="{CONTACT_TIMECONST_S} 1"/></default>
 <visual><global offwidth="960" offheight="540"/></visual>
 <worldbody>
 <light pos="0 -3 4" dir="0 0.6 -0.8"/>
