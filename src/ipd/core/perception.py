@@ -155,6 +155,7 @@ class Perception:
                 frame.ir_rear_adc if fresh else None,
                 drive_pct,
                 frame.pitch_deg if frame.compass_fresh else None,
+                (None, None) if "dwt" in stale else (frame.track_front_deg, frame.track_rear_deg),
             )
             event, self._est_count = est.count - self._est_count, est.count
         if frame.compass_fresh and frame.heading_deg is not None:

@@ -46,7 +46,7 @@ import numpy as np
 from ipd.core.calibration import gp2d12_distance_in
 from ipd.core.profile import ANDROS, PlatformProfile
 from ipd.core.stair_geometry import Staircase, StairParams
-from ipd.core.stair_surface import ChassisPose, beam_ray, plank_at_pitch
+from ipd.core.stair_surface import ChassisPose, FlightGeometry, beam_ray, plank_at_pitch
 
 Direction = Literal["ascend", "descend"]
 Start = Literal["approach", "on_flight"]
@@ -75,6 +75,7 @@ class FlightModel:
     alt_d0: np.ndarray  # (1 + A, 2, n): d0 at the plank's pitch, then at each pitch the flippers
     alt_pitch: np.ndarray  # can hold the body at; (1 + A, n) those pitches, deg (all alike away
     # from the transitions)
+    shift_in: float  # stair x = facing * s + shift_in on the whole flight (a long one is tiled)
 
 
 @dataclass(frozen=True, slots=True)
@@ -223,7 +224,8 @@ def flight_model(
         count, axle = tile(count, 1), tile(axle, run_in)
         xs = xs[0] + np.arange(len(count)) * cell
     slope = np.gradient(d0, cell, axis=1)
-    return FlightModel(xs, cell, d0, riser, slope, pitch, count, phase, axle, steps, alt_d0, alt_pitch)
+    shift = float(max(extra, 0) * run_in) if f == -1 else 0.0
+    return FlightModel(xs, cell, d0, riser, slope, pitch, count, phase, axle, steps, alt_d0, alt_pitch, shift)
 
 
 class StairEstimator:
@@ -281,17 +283,19 @@ class StairEstimator:
         self.lo, self.hi = int(idx[0]), int(idx[-1]) + 1
         self.hm = np.full(n, p.ir_height_in)
         self.hv = np.full(n, tu.height_sd_in**2)
-        # Static part of each beam's measurement variance (in^2): texture, rounded dimensions (the
-        # error grows with the depth below the stair line), the overhang on riser hits, the sample
-        # age times the prediction's slope (speed up to the profile's top speed), and the grid.
-        depth = params.rise_in * params.run_in / math.hypot(params.rise_in, params.run_in)
-        pos_sd2 = (p.max_speed_in_s * tu.sample_age_s) ** 2 / 3.0 + m.cell_in**2 / 12.0
-        self._r_static = (
-            tu.texture_rms_in**2
-            + (tu.dimension_tol_in * np.minimum(m.d0 / depth, 1.5)) ** 2
-            + (tu.overhang_tol_in * m.riser) ** 2
-            + m.slope**2 * pos_sd2
-        )
+        # Each beam's measurement variance (in^2): the texture, here; where the beams are cast (they
+        # depend on the pose) the sample age and the grid times the prediction's slope along the
+        # flight (speed up to the profile's top speed), the rounded dimensions (their error grows
+        # with the depth below the stair line) and the overhang (on riser hits).
+        self._depth = params.rise_in * params.run_in / math.hypot(params.rise_in, params.run_in)
+        self._pos_sd2 = (p.max_speed_in_s * tu.sample_age_s) ** 2 / 3.0 + m.cell_in**2 / 12.0
+        self._r_static = tu.texture_rms_in**2
+        f = 1 if direction == "ascend" else -1
+        self.geom = FlightGeometry(Staircase(params.rise_in, params.run_in, steps, 0.0), f, m.shift_in, p)
+        self._cnt = m.count.copy()  # nosings the front beam's foot has passed, per cell, at the pose now
+        self._pitch: float | None = None  # the TCM2 pitch last read (deg, travel frame) and when
+        self._pitch_t = -math.inf
+        self._flippers: tuple[float | None, float | None] = (None, None)
         self._noise_c2 = tu.ir_noise_counts**2 + 1.0 / 12.0
         self._t: float | None = None
         self._cmds: deque[tuple[float, float]] = deque(maxlen=64)
@@ -308,18 +312,23 @@ class StairEstimator:
         rear_adc: int | None,
         drive_pct: float | None = None,
         pitch_deg: float | None = None,
+        flippers_deg: tuple[float | None, float | None] = (None, None),
     ) -> StairEstimate:
         """One tick at time ``t``: the beams' counts (``None``: no fresh reading), the drive last
-        commanded in percent (+ forward; ``None``: unknown) and the compass pitch (``None``: none)."""
+        commanded in percent (+ forward; ``None``: unknown), the compass pitch (``None``: no fresh
+        reading) and the flipper angles front, rear from the DWTs (``None``: unknown)."""
         if self.model is None:
             raise RuntimeError("StairEstimator.update before reset")
         dt = 0.0 if self._t is None else t - self._t
         if drive_pct is not None and self._t is not None:
             self._cmds.append((self._t, drive_pct * 0.01 * self.profile.max_speed_in_s))
         self._t = t
+        if pitch_deg is not None and math.isfinite(pitch_deg):
+            self._pitch, self._pitch_t = float(pitch_deg), t
+        self._flippers = flippers_deg
         if dt > 0.0:
             self._predict(dt, drive_pct is not None)
-        self._measure(front_adc, rear_adc, pitch_deg)
+        self._measure(front_adc, rear_adc)
         self.estimate = self._report()
         return self.estimate
 
@@ -359,7 +368,8 @@ class StairEstimator:
         pool = alpha @ w
         w = (1.0 - alpha)[:, None] * w + q[:, None] * pool[None, :]
         # 2. Each speed moves its cells (linear interpolation between whole-cell shifts).
-        shift = v * dt * math.cos(math.radians(self._pitch_now)) / m.cell_in
+        pitch = self._pitch if self._pitch_fresh() else self._pitch_now
+        shift = v * dt * math.cos(math.radians(pitch)) / m.cell_in
         k = np.floor(shift).astype(np.int64)
         frac = shift - k
         kmin, kmax = int(k.min()), int(k.max()) + 1
@@ -395,56 +405,81 @@ class StairEstimator:
         self.hv[nlo:nhi] = np.maximum(var, 0.0) + (tu.height_rate_in_s * dt) ** 2
         self.lo, self.hi = nlo, nhi
 
-    def _measure(self, front_adc: int | None, rear_adc: int | None, pitch_deg: float | None) -> None:
-        """Weight each cell by how well it predicts the readings; update its riding height.
+    def _pitch_fresh(self) -> bool:
+        return self._t is not None and self._t - self._pitch_t <= self.tuning.pitch_hold_s
 
-        Away from the transitions the plank's pose is the only one; across a transition each of
-        the flippers' pitches is a hypothesis of its own (its own beams, its own height update),
-        weighted by how well it explains the beams and the compass, and merged by moments.
-        """
+    def _pose_pitch(self, lo: int, hi: int) -> np.ndarray:
+        """The chassis pitch (rad, travel frame) each cell is taken at: the TCM2's reading, which the
+        flippers and the supports make whatever it is (a known input, not a prediction); beyond
+        the inclinometer's range only "at least the limit" is known, so the flight's own pose is
+        taken but never below the limit; without a reading, the flight's pose."""
         m, tu = self.model, self.tuning
         assert m is not None
+        plank = m.pitch_deg[lo:hi]
+        if not self._pitch_fresh() or self._pitch is None:
+            return np.radians(plank)
+        z, lim = self._pitch, tu.inclinometer_limit_deg
+        if abs(abs(z) - lim) > tu.pitch_sd_deg:  # not at the rail: the reading is the pitch
+            return np.full(hi - lo, math.radians(z))
+        sign = 1.0 if z > 0 else -1.0
+        return np.radians(sign * np.maximum(sign * plank, abs(z)))
+
+    def _measure(self, front_adc: int | None, rear_adc: int | None) -> None:
+        """Weight each cell by how well it predicts the readings; update its riding height.
+
+        Each beam is cast from the cell's chassis pose: the measured pitch, the contact line's height
+        from the supports under the body at that pitch with the measured flipper angles
+        (``FlightGeometry.rest_z``, the world's own physics), so the flippers' part in the pose is
+        measured, never assumed.
+        """
+        m, tu, g = self.model, self.tuning, self.geom
+        assert m is not None
         lo, hi = self.lo, self.hi
-        # Without the compass the flippers' pose cannot be told from motion (a beam's reading rises
-        # as the nose lifts or as the robot moves on): the plank's pose is taken.
-        n_alt = m.alt_d0.shape[0] if pitch_deg is not None else 1
-        hm = np.repeat(self.hm[None, lo:hi], n_alt, axis=0)
-        hv = np.repeat(self.hv[None, lo:hi], n_alt, axis=0)
-        like = np.ones((n_alt, hi - lo))
+        s = m.s[lo:hi]
+        th = self._pose_pitch(lo, hi)
+        zc = g.rest_z(s, th, *self._flippers)
+        hm, hv = self.hm[lo:hi].copy(), self.hv[lo:hi].copy()
+        like = np.ones(hi - lo)
         eps = tu.spike_prob
-        for i, adc in enumerate((front_adc, rear_adc)):
+        p = self.profile
+        foot = None
+        for i, (adc, off) in enumerate(((front_adc, p.ir_front_x_in), (rear_adc, p.ir_rear_x_in))):
+            if i == 0 or (adc is not None and self._adc_ok[0] <= adc <= self._adc_ok[1]):
+                r, on_riser, s_foot = g.beams(s, zc, th, off, _RAY_FROM_IN, _MAX_RANGE_IN)
+                if i == 0:
+                    foot = s_foot
             if adc is None or not self._adc_ok[0] <= adc <= self._adc_ok[1]:
                 continue
             z = gp2d12_distance_in(adc, self._cal)
             if z > self._far_in:
                 continue
-            pred = m.alt_d0[:n_alt, i, lo:hi] + hm
+            d0 = np.maximum(r - _RAY_FROM_IN, 0.0)
+            pred = d0 + hm
             d = np.maximum(pred, 1.0)
             dd_dc = 0.9 * d * (d / self._cal.scale) ** (1.0 / 0.9)  # |d distance / d count|
-            var = hv + self._noise_c2 * dd_dc**2 + self._r_static[i, lo:hi]
+            slope = np.gradient(d0, m.cell_in) if len(d0) > 1 else np.zeros_like(d0)
+            r_pose = (
+                (tu.dimension_tol_in * np.minimum(d0 / self._depth, 1.5)) ** 2
+                + (tu.overhang_tol_in * on_riser) ** 2
+                + slope**2 * self._pos_sd2
+            )
+            var = hv + self._noise_c2 * dd_dc**2 + self._r_static + r_pose
             innov = z - pred
-            g = (1.0 - eps) * np.exp(-0.5 * innov * innov / var) / np.sqrt(2.0 * math.pi * var)
-            lik = g + eps / self._span_in
-            gain = (g / lik) * hv / var
+            gk = (1.0 - eps) * np.exp(-0.5 * innov * innov / var) / np.sqrt(2.0 * math.pi * var)
+            lik = gk + eps / self._span_in
+            gain = (gk / lik) * hv / var
             hm = hm + gain * innov
             hv = hv * (1.0 - gain)
             like *= lik
-        if pitch_deg is not None:
-            lim = tu.inclinometer_limit_deg  # both sides saturate at the inclinometer's range
-            z = min(max(pitch_deg, -lim), lim)
-            off = np.clip(m.alt_pitch[:n_alt, lo:hi], -lim, lim) - z
-            var = tu.pitch_sd_deg**2 + tu.pitch_model_sd_deg**2
-            like *= (1.0 - eps) * np.exp(-0.5 * off * off / var) + eps
-        lc = like.mean(axis=0)
-        w = self.W[:, lo:hi] * lc[None, :]
+        assert foot is not None
+        self._cnt[lo:hi] = g.nosings_passed(foot)
+        w = self.W[:, lo:hi] * like[None, :]
         total = float(w.sum())
         if not total > 0.0 or not math.isfinite(total):
             return  # nothing explains the readings: keep the prediction (never crash)
         w /= total
-        rho = like / np.where(lc > 0.0, lc * n_alt, 1.0)[None, :]
-        mean = (rho * hm).sum(axis=0)
-        self.hm[lo:hi] = mean
-        self.hv[lo:hi] = (rho * (hv + (hm - mean[None, :]) ** 2)).sum(axis=0)
+        self.hm[lo:hi] = hm
+        self.hv[lo:hi] = hv
         self.W[:, lo:hi] = w
         wc = w.sum(axis=0)
         keep = np.flatnonzero(wc > _TINY * wc.max())
@@ -460,7 +495,7 @@ class StairEstimator:
         w = self.W[:, lo:hi]
         wc = w.sum(axis=0)
         wc = wc / wc.sum()
-        counts = m.count[lo:hi]
+        counts = self._cnt[lo:hi]
         c0 = int(counts.min())
         pk = np.bincount(counts - c0, weights=wc)
         best = int(np.argmax(pk))

@@ -337,3 +337,127 @@ class ChassisPose:
                 lo, hi = (mid, hi) if g(mid) < 0.0 else (lo, mid)
             best = hi
         return best
+
+
+class FlightGeometry:
+    """Appendix B's ideal flight as numpy arrays, for many chassis positions at once (the estimator).
+
+    Works in the *travel frame* (s horizontal in the direction the robot faces, z up, pitch + nose
+    up in that direction), like the kinematic world's body (docs/simulator.md, "Physics"): stair
+    x = ``facing`` * s + ``shift``. :meth:`rest_z` is the height at which the rigid chain rear
+    flipper tip, rear axle, front axle, front flipper tip rests on the highest supports for a
+    *given* pitch (the TCM2's) and flipper angles (the DWTs'): the pose the body takes is then a
+    matter of where it is, not of a model of what the flippers did (issue 12).
+    """
+
+    def __init__(self, stairs: Staircase, facing: int, shift_in: float, profile: PlatformProfile) -> None:
+        self.rise, self.run, self.n, self.x0 = stairs.rise_in, stairs.run_in, stairs.steps, stairs.x0_in
+        self.f, self.shift = facing, shift_in
+        self.half = profile.chassis_length_in / 2.0
+        self.flipper = profile.flipper_length_in
+        # Nosings a body point or segment can meet: the chassis and both flippers, either side of C.
+        self._k_span = math.ceil(2.0 * (self.half + self.flipper) / self.run) + 2
+
+    def _x(self, s: np.ndarray) -> np.ndarray:
+        return self.f * s + self.shift
+
+    def height(self, x: np.ndarray) -> np.ndarray:
+        """Stair-frame surface height under x (floor, treads, landing)."""
+        k = np.clip(np.floor((x - self.x0) / self.run) + 1.0, 0.0, self.n)
+        return np.where(x < self.x0, 0.0, k * self.rise)
+
+    def rest_z(
+        self, s: np.ndarray, th: np.ndarray, phi_front_deg: float | None, phi_rear_deg: float | None
+    ) -> np.ndarray:
+        """Height of the contact-line centre C at travel ``s`` and pitch ``th`` (rad): the highest any
+        support under a body point or a body segment requires. A flipper whose angle is unknown
+        (``None``) is left out (the chassis alone)."""
+        c, sn = np.cos(th), np.sin(th)
+        hx, hz = self.half * c, self.half * sn
+        pts = [(-hx, -hz), (hx, hz)]
+        segs = [(0, 1)]
+        lf = self.flipper
+        if phi_rear_deg is not None:
+            pr = math.radians(phi_rear_deg)
+            pts.insert(0, (-hx - lf * np.cos(th - pr), -hz - lf * np.sin(th - pr)))
+            segs = [(0, 1), (1, 2)]
+        if phi_front_deg is not None:
+            pf = math.radians(phi_front_deg)
+            pts.append((hx + lf * np.cos(th + pf), hz + lf * np.sin(th + pf)))
+            segs.append((len(pts) - 2, len(pts) - 1))
+        z = np.full(np.shape(s), -np.inf)
+        for px, pz in pts:
+            z = np.maximum(z, self.height(self._x(s + px)) - pz)
+        # Nosings under each segment, from a window of nosings around C.
+        xc = self._x(s)
+        k_lo = np.floor((xc - self.x0 - (self.half + lf)) / self.run) + 1.0
+        kk = k_lo[:, None] + np.arange(self._k_span)[None, :]
+        ok = (kk >= 1) & (kk <= self.n)
+        sk = self.f * (self.x0 + (kk - 1.0) * self.run - self.shift) - s[:, None]  # nosing rel. to C
+        zk = kk * self.rise
+        for i, j in segs:
+            ax, az = np.broadcast_to(pts[i][0], s.shape), np.broadcast_to(pts[i][1], s.shape)
+            bx, bz = np.broadcast_to(pts[j][0], s.shape), np.broadcast_to(pts[j][1], s.shape)
+            lo_x, hi_x = np.minimum(ax, bx), np.maximum(ax, bx)
+            dx = bx - ax
+            slope = np.where(np.abs(dx) > 1e-9, (bz - az) / np.where(np.abs(dx) > 1e-9, dx, 1.0), 0.0)
+            under = ok & (sk > lo_x[:, None]) & (sk < hi_x[:, None])
+            req = zk - (az[:, None] + (sk - ax[:, None]) * slope[:, None])
+            z = np.maximum(z, np.where(under, req, -np.inf).max(axis=1))
+        return z
+
+    def beams(
+        self, s: np.ndarray, z: np.ndarray, th: np.ndarray, offset_in: float, height_in: float, max_in: float
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(range in, meets a riser, horizontal travel s of the beam's foot on the contact line) of a
+        beam ``offset_in`` along the chassis from C, cast from ``height_in`` above the contact line,
+        perpendicular to the chassis (gamma = 90 deg), for each cell; ``max_in`` where nothing is hit."""
+        c, sn = np.cos(th), np.sin(th)
+        s_foot = s + offset_in * c
+        ps, pz = s_foot - height_in * sn, z + offset_in * sn + height_in * c
+        px, dx, dz = self._x(ps), self.f * sn, -c
+        x_end = px + dx * max_in
+        xa = np.minimum(px, x_end)
+        span = float(np.max(np.abs(dx))) * max_in if np.size(dx) else 0.0
+        kn = math.ceil(span / self.run) + 3
+        # The surface under the span's near end (0 = floor, n = landing), then the next ones.
+        k0 = np.where(xa < self.x0, 0.0, np.clip(np.floor((xa - self.x0) / self.run) + 1.0, 0.0, self.n))
+        kk = k0[:, None] + np.arange(kn)[None, :]  # surfaces: tread kk (0 = floor), riser kk
+        kk = np.broadcast_to(kk, (len(s), kn))
+        pxc, pzc = px[:, None], pz[:, None]
+        dxc = np.broadcast_to(dx, s.shape)[:, None]
+        dzc = np.broadcast_to(dz, s.shape)[:, None]
+        # Treads and the floor / landing.
+        tread = (kk >= 0) & (kk <= self.n)
+        st = (kk * self.rise - pzc) / dzc
+        xt = pxc + dxc * st
+        left = np.where(kk <= 0, -np.inf, self.x0 + (kk - 1.0) * self.run)
+        right = np.where(kk <= 0, self.x0, np.where(kk >= self.n, np.inf, self.x0 + kk * self.run))
+        st = np.where(tread & (st >= 0.0) & (xt >= left) & (xt <= right), st, np.inf)
+        # Risers.
+        riser_ok = (kk >= 1) & (kk <= self.n)
+        safe_dx = np.where(np.abs(dxc) > 1e-12, dxc, 1e-12)
+        sr = (self.x0 + (kk - 1.0) * self.run - pxc) / safe_dx
+        zr = pzc + dzc * sr
+        sr = np.where(
+            riser_ok
+            & (np.abs(dxc) > 1e-12)
+            & (sr >= 0.0)
+            & (zr >= (kk - 1.0) * self.rise)
+            & (zr <= kk * self.rise),
+            sr,
+            np.inf,
+        )
+        t_best, r_best = st.min(axis=1), sr.min(axis=1)
+        on_riser = r_best < t_best
+        r = np.minimum(t_best, r_best)
+        r = np.where(r <= max_in, r, max_in)
+        return r, on_riser.astype(float), s_foot
+
+    def nosings_passed(self, s_foot: np.ndarray) -> np.ndarray:
+        """Nosings at or behind travel ``s_foot`` (the world's ``ir_nosings_passed`` for the foot)."""
+        x = self._x(s_foot)
+        u = (x - self.x0) / self.run
+        if self.f == 1:
+            return np.clip(np.floor(u) + 1.0, 0, self.n).astype(np.int64)
+        return (self.n - np.clip(np.ceil(u), 0, self.n)).astype(np.int64)
