@@ -408,59 +408,58 @@ class StairEstimator:
     def _pitch_fresh(self) -> bool:
         return self._t is not None and self._t - self._pitch_t <= self.tuning.pitch_hold_s
 
-    def _pose_pitch(self, lo: int, hi: int) -> np.ndarray:
-        """The chassis pitch (rad, travel frame) each cell is taken at: the TCM2's reading, which the
-        flippers and the supports make whatever it is (a known input, not a prediction); beyond
-        the inclinometer's range only "at least the limit" is known, so the flight's own pose is
-        taken but never below the limit; without a reading, the flight's pose."""
+    def _pose_pitches(self, lo: int, hi: int) -> list[np.ndarray]:
+        """The chassis pitches (rad, travel frame) each cell may be at, as equally likely
+        alternatives: the TCM2's reading, which the flippers and the supports make whatever it is (a
+        known input, not a prediction). A reading at the inclinometer's rail (within its accuracy)
+        is either that pitch or anything beyond it: the second alternative is the flight's own pose
+        there, never below the rail. Without a reading, the flight's pose."""
         m, tu = self.model, self.tuning
         assert m is not None
         plank = m.pitch_deg[lo:hi]
         if not self._pitch_fresh() or self._pitch is None:
-            return np.radians(plank)
+            return [np.radians(plank)]
         z, lim = self._pitch, tu.inclinometer_limit_deg
+        reading = np.full(hi - lo, math.radians(z))
         if abs(abs(z) - lim) > tu.pitch_sd_deg:  # not at the rail: the reading is the pitch
-            return np.full(hi - lo, math.radians(z))
+            return [reading]
         sign = 1.0 if z > 0 else -1.0
-        return np.radians(sign * np.maximum(sign * plank, abs(z)))
+        return [reading, np.radians(sign * np.maximum(sign * plank, abs(z)))]
 
-    def _measure(self, front_adc: int | None, rear_adc: int | None) -> None:
-        """Weight each cell by how well it predicts the readings; update its riding height.
-
-        Each beam is cast from the cell's chassis pose: the measured pitch, the contact line's height
-        from the supports under the body at that pitch with the measured flipper angles
-        (``FlightGeometry.rest_z``, the world's own physics), so the flippers' part in the pose is
-        measured, never assumed.
-        """
-        m, tu, g = self.model, self.tuning, self.geom
+    def _beams_like(
+        self, s: np.ndarray, th: np.ndarray, lo: int, hi: int, adcs: tuple[int | None, int | None]
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(likelihood, height mean, height variance, front beam foot) of each cell at pitch ``th``."""
+        m, tu, g, p = self.model, self.tuning, self.geom, self.profile
         assert m is not None
-        lo, hi = self.lo, self.hi
-        s = m.s[lo:hi]
-        th = self._pose_pitch(lo, hi)
         zc = g.rest_z(s, th, *self._flippers)
-        hm, hv = self.hm[lo:hi].copy(), self.hv[lo:hi].copy()
+        hm, hv = self.hm[lo:hi], self.hv[lo:hi]
         like = np.ones(hi - lo)
         eps = tu.spike_prob
-        p = self.profile
-        foot = None
-        for i, (adc, off) in enumerate(((front_adc, p.ir_front_x_in), (rear_adc, p.ir_rear_x_in))):
-            if i == 0 or (adc is not None and self._adc_ok[0] <= adc <= self._adc_ok[1]):
-                r, on_riser, s_foot = g.beams(s, zc, th, off, _RAY_FROM_IN, _MAX_RANGE_IN)
-                if i == 0:
-                    foot = s_foot
+        n = hi - lo
+        # Both beams in one cast (front cells, then rear cells).
+        off = np.repeat(np.array([p.ir_front_x_in, p.ir_rear_x_in]), n)
+        r2, riser2, foot2 = g.beams(
+            np.tile(s, 2), np.tile(zc, 2), np.tile(th, 2), off, _RAY_FROM_IN, _MAX_RANGE_IN
+        )
+        foot = foot2[:n]
+        for i, adc in enumerate(adcs):
             if adc is None or not self._adc_ok[0] <= adc <= self._adc_ok[1]:
                 continue
             z = gp2d12_distance_in(adc, self._cal)
             if z > self._far_in:
                 continue
-            d0 = np.maximum(r - _RAY_FROM_IN, 0.0)
+            d0 = np.maximum(r2[i * n : (i + 1) * n] - _RAY_FROM_IN, 0.0)
             pred = d0 + hm
             d = np.maximum(pred, 1.0)
             dd_dc = 0.9 * d * (d / self._cal.scale) ** (1.0 / 0.9)  # |d distance / d count|
-            slope = np.gradient(d0, m.cell_in) if len(d0) > 1 else np.zeros_like(d0)
+            slope = np.zeros(n)  # the prediction's slope along the flight (cells are contiguous)
+            if n > 1:
+                slope[1:] = np.abs(np.diff(d0)) / m.cell_in
+                slope[:-1] = np.maximum(slope[:-1], slope[1:])
             r_pose = (
                 (tu.dimension_tol_in * np.minimum(d0 / self._depth, 1.5)) ** 2
-                + (tu.overhang_tol_in * on_riser) ** 2
+                + (tu.overhang_tol_in * riser2[i * n : (i + 1) * n]) ** 2
                 + slope**2 * self._pos_sd2
             )
             var = hv + self._noise_c2 * dd_dc**2 + self._r_static + r_pose
@@ -470,9 +469,33 @@ class StairEstimator:
             gain = (gk / lik) * hv / var
             hm = hm + gain * innov
             hv = hv * (1.0 - gain)
-            like *= lik
-        assert foot is not None
-        self._cnt[lo:hi] = g.nosings_passed(foot)
+            like = like * lik
+        return like, hm, hv, foot
+
+    def _measure(self, front_adc: int | None, rear_adc: int | None) -> None:
+        """Weight each cell by how well it predicts the readings; update its riding height.
+
+        Each beam is cast from the cell's chassis pose: the measured pitch, the contact line's height
+        from the supports under the body at that pitch with the measured flipper angles
+        (``FlightGeometry.rest_z``, the world's own physics), so the flippers' part in the pose is
+        measured, never assumed. Alternative pitches (a reading at the rail) are merged by moments.
+        """
+        m = self.model
+        assert m is not None
+        lo, hi = self.lo, self.hi
+        s = m.s[lo:hi]
+        alts = [self._beams_like(s, th, lo, hi, (front_adc, rear_adc)) for th in self._pose_pitches(lo, hi)]
+        if len(alts) == 1:
+            like, hm, hv, foot = alts[0]
+        else:
+            ls = np.array([a[0] for a in alts])
+            like = ls.mean(axis=0)
+            rho = ls / np.where(like > 0.0, like * len(alts), 1.0)[None, :]
+            hms, hvs = np.array([a[1] for a in alts]), np.array([a[2] for a in alts])
+            hm = (rho * hms).sum(axis=0)
+            hv = (rho * (hvs + (hms - hm[None, :]) ** 2)).sum(axis=0)
+            foot = np.array([a[3] for a in alts])[np.argmax(ls, axis=0), np.arange(hi - lo)]
+        self._cnt[lo:hi] = self.geom.nosings_passed(foot)
         w = self.W[:, lo:hi] * like[None, :]
         total = float(w.sum())
         if not total > 0.0 or not math.isfinite(total):

@@ -368,7 +368,7 @@ class FlightGeometry:
 
     def rest_z(
         self, s: np.ndarray, th: np.ndarray, phi_front_deg: float | None, phi_rear_deg: float | None
-    ) -> np.ndarray:
+    ) -> np.ndarray:  # th: one pitch per cell
         """Height of the contact-line centre C at travel ``s`` and pitch ``th`` (rad): the highest any
         support under a body point or a body segment requires. A flipper whose angle is unknown
         (``None``) is left out (the chassis alone)."""
@@ -395,19 +395,25 @@ class FlightGeometry:
         ok = (kk >= 1) & (kk <= self.n)
         sk = self.f * (self.x0 + (kk - 1.0) * self.run - self.shift) - s[:, None]  # nosing rel. to C
         zk = kk * self.rise
+        zk = np.where(ok, zk, -np.inf)
         for i, j in segs:
-            ax, az = np.broadcast_to(pts[i][0], s.shape), np.broadcast_to(pts[i][1], s.shape)
-            bx, bz = np.broadcast_to(pts[j][0], s.shape), np.broadcast_to(pts[j][1], s.shape)
-            lo_x, hi_x = np.minimum(ax, bx), np.maximum(ax, bx)
+            (ax, az), (bx, bz) = pts[i], pts[j]  # arrays of the cells (th is one per cell)
             dx = bx - ax
-            slope = np.where(np.abs(dx) > 1e-9, (bz - az) / np.where(np.abs(dx) > 1e-9, dx, 1.0), 0.0)
-            under = ok & (sk > lo_x[:, None]) & (sk < hi_x[:, None])
+            big = np.abs(dx) > 1e-9
+            slope = np.where(big, (bz - az) / np.where(big, dx, 1.0), 0.0)
+            lo_x, hi_x = np.minimum(ax, bx)[:, None], np.maximum(ax, bx)[:, None]
             req = zk - (az[:, None] + (sk - ax[:, None]) * slope[:, None])
-            z = np.maximum(z, np.where(under, req, -np.inf).max(axis=1))
+            z = np.maximum(z, np.where((sk > lo_x) & (sk < hi_x), req, -np.inf).max(axis=1))
         return z
 
     def beams(
-        self, s: np.ndarray, z: np.ndarray, th: np.ndarray, offset_in: float, height_in: float, max_in: float
+        self,
+        s: np.ndarray,
+        z: np.ndarray,
+        th: np.ndarray,
+        offset_in: float | np.ndarray,
+        height_in: float,
+        max_in: float,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(range in, meets a riser, horizontal travel s of the beam's foot on the contact line) of a
         beam ``offset_in`` along the chassis from C, cast from ``height_in`` above the contact line,
@@ -423,10 +429,7 @@ class FlightGeometry:
         # The surface under the span's near end (0 = floor, n = landing), then the next ones.
         k0 = np.where(xa < self.x0, 0.0, np.clip(np.floor((xa - self.x0) / self.run) + 1.0, 0.0, self.n))
         kk = k0[:, None] + np.arange(kn)[None, :]  # surfaces: tread kk (0 = floor), riser kk
-        kk = np.broadcast_to(kk, (len(s), kn))
-        pxc, pzc = px[:, None], pz[:, None]
-        dxc = np.broadcast_to(dx, s.shape)[:, None]
-        dzc = np.broadcast_to(dz, s.shape)[:, None]
+        pxc, pzc, dxc, dzc = px[:, None], pz[:, None], dx[:, None], dz[:, None]
         # Treads and the floor / landing.
         tread = (kk >= 0) & (kk <= self.n)
         st = (kk * self.rise - pzc) / dzc
