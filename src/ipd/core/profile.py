@@ -110,9 +110,8 @@ class StairEstimatorTuning:
     slide_speed_in_s: float = 6.0  # a slide down the flight (traction lost) runs about this fast
     slide_rate_per_s: float = 0.05  # slides start this often while climbing (one per 20 s)
     slide_tau_s: float = 1.0  # ... and last about this long (a step or two at 6 in/s)
-    # The TCM2 pitch (thesis 2.3.3) against the plank-on-nosings pose.
-    pitch_sd_deg: float = 1.0  # TCM2-20 accuracy on an incline
-    pitch_model_sd_deg: float = 8.0  # flippers hold the body off the plank pose in the transitions
+    # The TCM2 pitch (thesis 2.3.3): a known input of the pose, not a prediction.
+    pitch_sd_deg: float = 1.0  # TCM2-20 accuracy on an incline: a reading this near the rail is at it
     inclinometer_limit_deg: float = 20.0  # TCM2-20 tilt range: a reading saturates here
     pitch_hold_s: float = 0.25  # a pitch reading stands this long (5 samples of the TCM2's 20 Hz)
     switch_prob: float = 0.6  # the reported count changes when another count is this likely

@@ -46,7 +46,7 @@ import numpy as np
 from ipd.core.calibration import gp2d12_distance_in
 from ipd.core.profile import ANDROS, PlatformProfile
 from ipd.core.stair_geometry import Staircase, StairParams
-from ipd.core.stair_surface import ChassisPose, FlightGeometry, beam_ray, plank_at_pitch
+from ipd.core.stair_surface import ChassisPose, FlightGeometry, beam_ray
 
 Direction = Literal["ascend", "descend"]
 Start = Literal["approach", "on_flight"]
@@ -54,7 +54,6 @@ PHASES = ("before", "on_flight", "after")
 _RAY_FROM_IN = 4.0  # rays are cast from this far above the contact line (inside the chassis), then
 # shortened by it: the contact line touches the nosings, so a ray from it could start on a surface
 _MAX_RANGE_IN = 60.0
-_PITCH_ALTERNATIVES = 5  # pitches tried across a transition's range (a fifth of beta apart at most)
 _TINY = 1e-6  # belief below this share of the peak is dropped from the support
 
 
@@ -72,9 +71,6 @@ class FlightModel:
     phase: np.ndarray  # 0 before the flight, 1 on it, 2 after (the whole main track off it)
     axle_in: np.ndarray  # front axle past the flight's first nosing, horizontal, in
     steps: int
-    alt_d0: np.ndarray  # (1 + A, 2, n): d0 at the plank's pitch, then at each pitch the flippers
-    alt_pitch: np.ndarray  # can hold the body at; (1 + A, n) those pitches, deg (all alike away
-    # from the transitions)
     shift_in: float  # stair x = facing * s + shift_in on the whole flight (a long one is tiled)
 
 
@@ -183,31 +179,14 @@ def flight_model(
     d0 = np.array([r[0] for r in rows]).T
     riser = np.array([r[1] for r in rows]).T
     th = np.array([r[2] for r in rows])
-    # Where the flippers can hold the body off the plank's pitch: within a flipper's length of
-    # travel of a change of that pitch (raised flippers meet nosing 1 early, lowered ones let the
-    # nose down over the apex or the landing edge slowly; thesis 3.2.4-3.2.7). There any pitch
-    # between the neighbourhood's extremes is possible; the beams' model error is what it changes.
-    reach = max(1, round(flipper_length_in / cell))
-    pad = np.pad(th, reach, mode="edge")
-    win = np.lib.stride_tricks.sliding_window_view(pad, 2 * reach + 1)
-    th_lo, th_hi = win.min(axis=1), win.max(axis=1)
-    n_alt = _PITCH_ALTERNATIVES
-    alt_th = th_lo[None, :] + (th_hi - th_lo)[None, :] * np.linspace(0.0, 1.0, n_alt)[:, None]
-    alt_th = np.concatenate([th[None, :], alt_th])  # the plank's own pose first
-    alt_d0 = np.repeat(d0[None], n_alt + 1, axis=0)
-    for i in np.flatnonzero(th_hi - th_lo > math.radians(0.5)):
-        for j in range(1, n_alt + 1):
-            zc = plank_at_pitch(st, float(xs[i]), float(alt_th[j, i]), chassis_length_in)
-            alt_d0[j, :, i] = _beams(st, float(xs[i]), zc, float(alt_th[j, i]), f, offsets)[0]
     pitch = np.degrees(f * th)
-    alt_pitch = np.degrees(f * alt_th)
     count = np.array([r[3] for r in rows], dtype=np.int64)
     phase = np.array([r[4] for r in rows], dtype=np.int64)
     axle = np.array([r[5] for r in rows])
     if f == -1:
         xs = -xs[::-1]
-        d0, riser, alt_d0 = d0[..., ::-1], riser[..., ::-1], alt_d0[..., ::-1]
-        pitch, alt_pitch = pitch[::-1], alt_pitch[..., ::-1]
+        d0, riser = d0[..., ::-1], riser[..., ::-1]
+        pitch = pitch[::-1]
         count, phase, axle = count[::-1], phase[::-1], axle[::-1]
     extra = steps - k_build
     if extra > 0:
@@ -220,12 +199,11 @@ def flight_model(
             return np.concatenate([a[..., :i_b], mid, a[..., i_b:] + step * extra], axis=-1)
 
         d0, riser, pitch, phase = tile(d0), tile(riser), tile(pitch), tile(phase)
-        alt_d0, alt_pitch = tile(alt_d0), tile(alt_pitch)
         count, axle = tile(count, 1), tile(axle, run_in)
         xs = xs[0] + np.arange(len(count)) * cell
     slope = np.gradient(d0, cell, axis=1)
     shift = float(max(extra, 0) * run_in) if f == -1 else 0.0
-    return FlightModel(xs, cell, d0, riser, slope, pitch, count, phase, axle, steps, alt_d0, alt_pitch, shift)
+    return FlightModel(xs, cell, d0, riser, slope, pitch, count, phase, axle, steps, shift)
 
 
 class StairEstimator:
