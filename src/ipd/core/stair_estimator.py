@@ -11,10 +11,13 @@ grid of ``cell_in``), its speed (a few speed hypotheses, ``speed_bin_in_s`` apar
 ``h`` of the sensors above the chassis's contact line (a Gaussian per cell: a Rao-Blackwellised
 Kalman filter, since a reading is linear in ``h``).
 
-* **Prediction** (``flight_model``): the chassis is a plank resting on the nosings (the upper hull of
-  the profile, :func:`ipd.core.stair_surface.chassis_line`); each GP2D12 beam is perpendicular to it
-  (appendix B, gamma = 90 deg), so a beam reads ``h + D0(s)``, with ``D0`` the range from the beam's
-  foot on the contact line to the stair; the pitch is the plank's.
+* **Prediction**: the body's pose on the stairs is not a function of the distance alone while the
+  flippers move, so the TCM2 pitch and the DWT flipper angles are inputs: each tick the chain rear
+  flipper, chassis, front flipper is rested at the measured pitch on the highest supports under
+  each cell (:class:`ipd.core.stair_surface.FlightGeometry`), and each GP2D12 beam is cast
+  perpendicular to it (appendix B, gamma = 90 deg): a beam reads ``h + D0``, with ``D0`` the range
+  from the beam's foot on the contact line to the stair. A pitch at the inclinometer's rail may be
+  anything beyond it; without a reading, the protocols' pose ``ChassisPose`` (``flight_model``).
 * **Motion**: each speed hypothesis moves its cells by ``v dt cos(pitch)``. With the drive hint
   (``drive_pct``, the command last written) the speeds are drawn towards the commanded speed as the
   Andros link delivers it (thesis 2.1: sampled at 5 Hz, acting 0.2 s late), with the odometry error
@@ -26,7 +29,7 @@ Kalman filter, since a reading is linear in ``h``).
   the flight's numbers and a nosing's overhang (on riser hits) in inches, and the 0-32 ms age of a
   31.25 Hz value polled at 20 Hz times the slope of the prediction; a small uniform part for spikes.
   A reading at the ADC rail (closer than 3.5 in) or beyond the sensor's range says nothing and is
-  skipped. The compass pitch, when given, is predicted too (clipped at the inclinometer's range).
+  skipped.
 
 Counting only where a nosing can be: the count of every cell comes from the geometry, so nothing is
 counted on the level before or after the flight and the count never exceeds ``steps``. Pure numpy,
