@@ -98,10 +98,11 @@ class StairEstimatorTuning:
     dimension_tol_in: float = 0.5  # rise and run come in whole inches: +-0.5 in
     overhang_tol_in: float = 1.25  # a square nosing projects up to 1.25 in past the riser (building codes)
     # The robot: where it rides and how it moves.
-    # The contact line's height comes from the supports under the measured pose, so what is left
-    # of the sensor height is the mounting tolerance and the tracks' sag and grousers on a nosing.
-    height_sd_in: float = 0.5  # sensor height above the contact line: profile ir_height_in +- this
-    height_rate_in_s: float = 0.1  # ... drifting this fast (track sag changes as nosings pass under)
+    # The contact line's height comes from the supports under the measured pose, so the sensor height
+    # is a constant of the robot, unknown a priori over issue 3's 3-8 in, learnt on the level, then
+    # drifting only by the tracks' sag as nosings pass under them.
+    height_sd_in: float = 2.5  # sensor height above the contact line: profile ir_height_in +- this
+    height_rate_in_s: float = 0.1  # ... drifting this fast (track sag: 0.1 in over a second)
     approach_in: float = 48.0  # the flight starts within this of the front axle (ahead, or under it)
     beyond_in: float = 80.0  # the grid runs this far past the flight's end (two chassis lengths)
     slip_frac: float = 0.15  # track odometry error: slip on nosings, plus the run rounded to an inch (5 %)
@@ -111,7 +112,8 @@ class StairEstimatorTuning:
     slide_rate_per_s: float = 0.05  # slides start this often while climbing (one per 20 s)
     slide_tau_s: float = 1.0  # ... and last about this long (a step or two at 6 in/s)
     # The TCM2 pitch (thesis 2.3.3): a known input of the pose, not a prediction.
-    pitch_sd_deg: float = 1.0  # TCM2-20 accuracy on an incline: a reading this near the rail is at it
+    pitch_sd_deg: float = 1.0  # TCM2-20 accuracy on an incline
+    pitch_resolution_deg: float = 0.1  # TCM2 output resolution: a saturated reading sits at the rail
     inclinometer_limit_deg: float = 20.0  # TCM2-20 tilt range: a reading saturates here
     pitch_hold_s: float = 0.25  # a pitch reading stands this long (5 samples of the TCM2's 20 Hz)
     switch_prob: float = 0.6  # the reported count changes when another count is this likely

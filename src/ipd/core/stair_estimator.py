@@ -392,9 +392,9 @@ class StairEstimator:
     def _pose_pitches(self, lo: int, hi: int) -> list[np.ndarray]:
         """The chassis pitches (rad, travel frame) each cell may be at, as equally likely
         alternatives: the TCM2's reading, which the flippers and the supports make whatever it is (a
-        known input, not a prediction). A reading at the inclinometer's rail (within its accuracy)
-        is either that pitch or anything beyond it: the second alternative is the flight's own pose
-        there, never below the rail. Without a reading, the flight's pose."""
+        known input, not a prediction). A reading at the inclinometer's rail (within its
+        resolution) is either that pitch or anything beyond it: the second alternative is the
+        flight's own pose there, never below the rail. Without a reading, the flight's pose."""
         m, tu = self.model, self.tuning
         assert m is not None
         plank = m.pitch_deg[lo:hi]
@@ -402,7 +402,9 @@ class StairEstimator:
             return [np.radians(plank)]
         z, lim = self._pitch, tu.inclinometer_limit_deg
         reading = np.full(hi - lo, math.radians(z))
-        if abs(abs(z) - lim) > tu.pitch_sd_deg:  # not at the rail: the reading is the pitch
+        # A saturated TCM2 reads its rail; a reading off the rail (beyond it too: that instrument
+        # does not saturate there) is the pitch.
+        if abs(abs(z) - lim) > tu.pitch_resolution_deg:
             return [reading]
         sign = 1.0 if z > 0 else -1.0
         return [reading, np.radians(sign * np.maximum(sign * plank, abs(z)))]
