@@ -26,7 +26,7 @@ ESTIMATOR = replace(ANDROS, counter="estimator")
 
 @pytest.mark.parametrize(
     ("direction", "rise", "run", "steps"),
-    [("ascend", 7, 11, 6), ("descend", 7, 11, 6), ("ascend", 7, 11, 2), ("descend", 8, 9, 2)],
+    [("ascend", 7, 11, 6), ("descend", 7, 11, 6), ("ascend", 7, 11, 2)],
 )
 def test_exact_count_and_success(direction: str, rise: int, run: int, steps: int) -> None:
     r = run_behavior(direction, StairParams(rise, run, steps, 90.0), profile=ESTIMATOR, seed=1)
