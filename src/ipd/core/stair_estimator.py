@@ -11,10 +11,13 @@ grid of ``cell_in``), its speed (a few speed hypotheses, ``speed_bin_in_s`` apar
 ``h`` of the sensors above the chassis's contact line (a Gaussian per cell: a Rao-Blackwellised
 Kalman filter, since a reading is linear in ``h``).
 
-* **Prediction** (``flight_model``): the chassis is a plank resting on the nosings (the upper hull of
-  the profile, :func:`ipd.core.stair_surface.chassis_line`); each GP2D12 beam is perpendicular to it
-  (appendix B, gamma = 90 deg), so a beam reads ``h + D0(s)``, with ``D0`` the range from the beam's
-  foot on the contact line to the stair; the pitch is the plank's.
+* **Prediction**: the body's pose on the stairs is not a function of the distance alone while the
+  flippers move, so the TCM2 pitch and the DWT flipper angles are inputs: each tick the chain rear
+  flipper, chassis, front flipper is rested at the measured pitch on the highest supports under
+  each cell (:class:`ipd.core.stair_surface.FlightGeometry`), and each GP2D12 beam is cast
+  perpendicular to it (appendix B, gamma = 90 deg): a beam reads ``h + D0``, with ``D0`` the range
+  from the beam's foot on the contact line to the stair. A pitch at the inclinometer's rail may be
+  anything beyond it; without a reading, the protocols' pose ``ChassisPose`` (``flight_model``).
 * **Motion**: each speed hypothesis moves its cells by ``v dt cos(pitch)``. With the drive hint
   (``drive_pct``, the command last written) the speeds are drawn towards the commanded speed as the
   Andros link delivers it (thesis 2.1: sampled at 5 Hz, acting 0.2 s late), with the odometry error
@@ -26,7 +29,7 @@ Kalman filter, since a reading is linear in ``h``).
   the flight's numbers and a nosing's overhang (on riser hits) in inches, and the 0-32 ms age of a
   31.25 Hz value polled at 20 Hz times the slope of the prediction; a small uniform part for spikes.
   A reading at the ADC rail (closer than 3.5 in) or beyond the sensor's range says nothing and is
-  skipped. The compass pitch, when given, is predicted too (clipped at the inclinometer's range).
+  skipped.
 
 Counting only where a nosing can be: the count of every cell comes from the geometry, so nothing is
 counted on the level before or after the flight and the count never exceeds ``steps``. Pure numpy,
@@ -46,7 +49,7 @@ import numpy as np
 from ipd.core.calibration import gp2d12_distance_in
 from ipd.core.profile import ANDROS, PlatformProfile
 from ipd.core.stair_geometry import Staircase, StairParams
-from ipd.core.stair_surface import ChassisPose, beam_ray, plank_at_pitch
+from ipd.core.stair_surface import ChassisPose, FlightGeometry, beam_ray
 
 Direction = Literal["ascend", "descend"]
 Start = Literal["approach", "on_flight"]
@@ -54,7 +57,6 @@ PHASES = ("before", "on_flight", "after")
 _RAY_FROM_IN = 4.0  # rays are cast from this far above the contact line (inside the chassis), then
 # shortened by it: the contact line touches the nosings, so a ray from it could start on a surface
 _MAX_RANGE_IN = 60.0
-_PITCH_ALTERNATIVES = 5  # pitches tried across a transition's range (a fifth of beta apart at most)
 _TINY = 1e-6  # belief below this share of the peak is dropped from the support
 
 
@@ -72,9 +74,7 @@ class FlightModel:
     phase: np.ndarray  # 0 before the flight, 1 on it, 2 after (the whole main track off it)
     axle_in: np.ndarray  # front axle past the flight's first nosing, horizontal, in
     steps: int
-    alt_d0: np.ndarray  # (1 + A, 2, n): d0 at the plank's pitch, then at each pitch the flippers
-    alt_pitch: np.ndarray  # can hold the body at; (1 + A, n) those pitches, deg (all alike away
-    # from the transitions)
+    shift_in: float  # stair x = facing * s + shift_in on the whole flight (a long one is tiled)
 
 
 @dataclass(frozen=True, slots=True)
@@ -182,31 +182,14 @@ def flight_model(
     d0 = np.array([r[0] for r in rows]).T
     riser = np.array([r[1] for r in rows]).T
     th = np.array([r[2] for r in rows])
-    # Where the flippers can hold the body off the plank's pitch: within a flipper's length of
-    # travel of a change of that pitch (raised flippers meet nosing 1 early, lowered ones let the
-    # nose down over the apex or the landing edge slowly; thesis 3.2.4-3.2.7). There any pitch
-    # between the neighbourhood's extremes is possible; the beams' model error is what it changes.
-    reach = max(1, round(flipper_length_in / cell))
-    pad = np.pad(th, reach, mode="edge")
-    win = np.lib.stride_tricks.sliding_window_view(pad, 2 * reach + 1)
-    th_lo, th_hi = win.min(axis=1), win.max(axis=1)
-    n_alt = _PITCH_ALTERNATIVES
-    alt_th = th_lo[None, :] + (th_hi - th_lo)[None, :] * np.linspace(0.0, 1.0, n_alt)[:, None]
-    alt_th = np.concatenate([th[None, :], alt_th])  # the plank's own pose first
-    alt_d0 = np.repeat(d0[None], n_alt + 1, axis=0)
-    for i in np.flatnonzero(th_hi - th_lo > math.radians(0.5)):
-        for j in range(1, n_alt + 1):
-            zc = plank_at_pitch(st, float(xs[i]), float(alt_th[j, i]), chassis_length_in)
-            alt_d0[j, :, i] = _beams(st, float(xs[i]), zc, float(alt_th[j, i]), f, offsets)[0]
     pitch = np.degrees(f * th)
-    alt_pitch = np.degrees(f * alt_th)
     count = np.array([r[3] for r in rows], dtype=np.int64)
     phase = np.array([r[4] for r in rows], dtype=np.int64)
     axle = np.array([r[5] for r in rows])
     if f == -1:
         xs = -xs[::-1]
-        d0, riser, alt_d0 = d0[..., ::-1], riser[..., ::-1], alt_d0[..., ::-1]
-        pitch, alt_pitch = pitch[::-1], alt_pitch[..., ::-1]
+        d0, riser = d0[..., ::-1], riser[..., ::-1]
+        pitch = pitch[::-1]
         count, phase, axle = count[::-1], phase[::-1], axle[::-1]
     extra = steps - k_build
     if extra > 0:
@@ -219,11 +202,11 @@ def flight_model(
             return np.concatenate([a[..., :i_b], mid, a[..., i_b:] + step * extra], axis=-1)
 
         d0, riser, pitch, phase = tile(d0), tile(riser), tile(pitch), tile(phase)
-        alt_d0, alt_pitch = tile(alt_d0), tile(alt_pitch)
         count, axle = tile(count, 1), tile(axle, run_in)
         xs = xs[0] + np.arange(len(count)) * cell
     slope = np.gradient(d0, cell, axis=1)
-    return FlightModel(xs, cell, d0, riser, slope, pitch, count, phase, axle, steps, alt_d0, alt_pitch)
+    shift = float(max(extra, 0) * run_in) if f == -1 else 0.0
+    return FlightModel(xs, cell, d0, riser, slope, pitch, count, phase, axle, steps, shift)
 
 
 class StairEstimator:
@@ -281,17 +264,19 @@ class StairEstimator:
         self.lo, self.hi = int(idx[0]), int(idx[-1]) + 1
         self.hm = np.full(n, p.ir_height_in)
         self.hv = np.full(n, tu.height_sd_in**2)
-        # Static part of each beam's measurement variance (in^2): texture, rounded dimensions (the
-        # error grows with the depth below the stair line), the overhang on riser hits, the sample
-        # age times the prediction's slope (speed up to the profile's top speed), and the grid.
-        depth = params.rise_in * params.run_in / math.hypot(params.rise_in, params.run_in)
-        pos_sd2 = (p.max_speed_in_s * tu.sample_age_s) ** 2 / 3.0 + m.cell_in**2 / 12.0
-        self._r_static = (
-            tu.texture_rms_in**2
-            + (tu.dimension_tol_in * np.minimum(m.d0 / depth, 1.5)) ** 2
-            + (tu.overhang_tol_in * m.riser) ** 2
-            + m.slope**2 * pos_sd2
-        )
+        # Each beam's measurement variance (in^2): the texture, here; where the beams are cast (they
+        # depend on the pose) the sample age and the grid times the prediction's slope along the
+        # flight (speed up to the profile's top speed), the rounded dimensions (their error grows
+        # with the depth below the stair line) and the overhang (on riser hits).
+        self._depth = params.rise_in * params.run_in / math.hypot(params.rise_in, params.run_in)
+        self._pos_sd2 = (p.max_speed_in_s * tu.sample_age_s) ** 2 / 3.0 + m.cell_in**2 / 12.0
+        self._r_static = tu.texture_rms_in**2
+        f = 1 if direction == "ascend" else -1
+        self.geom = FlightGeometry(Staircase(params.rise_in, params.run_in, steps, 0.0), f, m.shift_in, p)
+        self._cnt = m.count.copy()  # nosings the front beam's foot has passed, per cell, at the pose now
+        self._pitch: float | None = None  # the TCM2 pitch last read (deg, travel frame) and when
+        self._pitch_t = -math.inf
+        self._flippers: tuple[float | None, float | None] = (None, None)
         self._noise_c2 = tu.ir_noise_counts**2 + 1.0 / 12.0
         self._t: float | None = None
         self._cmds: deque[tuple[float, float]] = deque(maxlen=64)
@@ -308,18 +293,23 @@ class StairEstimator:
         rear_adc: int | None,
         drive_pct: float | None = None,
         pitch_deg: float | None = None,
+        flippers_deg: tuple[float | None, float | None] = (None, None),
     ) -> StairEstimate:
         """One tick at time ``t``: the beams' counts (``None``: no fresh reading), the drive last
-        commanded in percent (+ forward; ``None``: unknown) and the compass pitch (``None``: none)."""
+        commanded in percent (+ forward; ``None``: unknown), the compass pitch (``None``: no fresh
+        reading) and the flipper angles front, rear from the DWTs (``None``: unknown)."""
         if self.model is None:
             raise RuntimeError("StairEstimator.update before reset")
         dt = 0.0 if self._t is None else t - self._t
         if drive_pct is not None and self._t is not None:
             self._cmds.append((self._t, drive_pct * 0.01 * self.profile.max_speed_in_s))
         self._t = t
+        if pitch_deg is not None and math.isfinite(pitch_deg):
+            self._pitch, self._pitch_t = float(pitch_deg), t
+        self._flippers = flippers_deg
         if dt > 0.0:
             self._predict(dt, drive_pct is not None)
-        self._measure(front_adc, rear_adc, pitch_deg)
+        self._measure(front_adc, rear_adc)
         self.estimate = self._report()
         return self.estimate
 
@@ -359,7 +349,8 @@ class StairEstimator:
         pool = alpha @ w
         w = (1.0 - alpha)[:, None] * w + q[:, None] * pool[None, :]
         # 2. Each speed moves its cells (linear interpolation between whole-cell shifts).
-        shift = v * dt * math.cos(math.radians(self._pitch_now)) / m.cell_in
+        pitch = self._pitch if self._pitch_fresh() else self._pitch_now
+        shift = v * dt * math.cos(math.radians(pitch)) / m.cell_in
         k = np.floor(shift).astype(np.int64)
         frac = shift - k
         kmin, kmax = int(k.min()), int(k.max()) + 1
@@ -395,56 +386,106 @@ class StairEstimator:
         self.hv[nlo:nhi] = np.maximum(var, 0.0) + (tu.height_rate_in_s * dt) ** 2
         self.lo, self.hi = nlo, nhi
 
-    def _measure(self, front_adc: int | None, rear_adc: int | None, pitch_deg: float | None) -> None:
-        """Weight each cell by how well it predicts the readings; update its riding height.
+    def _pitch_fresh(self) -> bool:
+        return self._t is not None and self._t - self._pitch_t <= self.tuning.pitch_hold_s
 
-        Away from the transitions the plank's pose is the only one; across a transition each of
-        the flippers' pitches is a hypothesis of its own (its own beams, its own height update),
-        weighted by how well it explains the beams and the compass, and merged by moments.
-        """
+    def _pose_pitches(self, lo: int, hi: int) -> list[np.ndarray]:
+        """The chassis pitches (rad, travel frame) each cell may be at, as equally likely
+        alternatives: the TCM2's reading, which the flippers and the supports make whatever it is (a
+        known input, not a prediction). A reading at the inclinometer's rail (within its
+        resolution) is either that pitch or anything beyond it: the second alternative is the
+        flight's own pose there, never below the rail. Without a reading, the flight's pose."""
         m, tu = self.model, self.tuning
         assert m is not None
-        lo, hi = self.lo, self.hi
-        # Without the compass the flippers' pose cannot be told from motion (a beam's reading rises
-        # as the nose lifts or as the robot moves on): the plank's pose is taken.
-        n_alt = m.alt_d0.shape[0] if pitch_deg is not None else 1
-        hm = np.repeat(self.hm[None, lo:hi], n_alt, axis=0)
-        hv = np.repeat(self.hv[None, lo:hi], n_alt, axis=0)
-        like = np.ones((n_alt, hi - lo))
+        plank = m.pitch_deg[lo:hi]
+        if not self._pitch_fresh() or self._pitch is None:
+            return [np.radians(plank)]
+        z, lim = self._pitch, tu.inclinometer_limit_deg
+        reading = np.full(hi - lo, math.radians(z))
+        # A saturated TCM2 reads its rail; a reading off the rail (beyond it too: that instrument
+        # does not saturate there) is the pitch.
+        if abs(abs(z) - lim) > tu.pitch_resolution_deg:
+            return [reading]
+        sign = 1.0 if z > 0 else -1.0
+        return [reading, np.radians(sign * np.maximum(sign * plank, abs(z)))]
+
+    def _beams_like(
+        self, s: np.ndarray, th: np.ndarray, lo: int, hi: int, adcs: tuple[int | None, int | None]
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(likelihood, height mean, height variance, front beam foot) of each cell at pitch ``th``."""
+        m, tu, g, p = self.model, self.tuning, self.geom, self.profile
+        assert m is not None
+        zc = g.rest_z(s, th, *self._flippers)
+        hm, hv = self.hm[lo:hi], self.hv[lo:hi]
+        like = np.ones(hi - lo)
         eps = tu.spike_prob
-        for i, adc in enumerate((front_adc, rear_adc)):
+        n = hi - lo
+        # Both beams in one cast (front cells, then rear cells).
+        off = np.repeat(np.array([p.ir_front_x_in, p.ir_rear_x_in]), n)
+        r2, riser2, foot2 = g.beams(
+            np.tile(s, 2), np.tile(zc, 2), np.tile(th, 2), off, _RAY_FROM_IN, _MAX_RANGE_IN
+        )
+        foot = foot2[:n]
+        for i, adc in enumerate(adcs):
             if adc is None or not self._adc_ok[0] <= adc <= self._adc_ok[1]:
                 continue
             z = gp2d12_distance_in(adc, self._cal)
             if z > self._far_in:
                 continue
-            pred = m.alt_d0[:n_alt, i, lo:hi] + hm
+            d0 = np.maximum(r2[i * n : (i + 1) * n] - _RAY_FROM_IN, 0.0)
+            pred = d0 + hm
             d = np.maximum(pred, 1.0)
             dd_dc = 0.9 * d * (d / self._cal.scale) ** (1.0 / 0.9)  # |d distance / d count|
-            var = hv + self._noise_c2 * dd_dc**2 + self._r_static[i, lo:hi]
+            slope = np.zeros(n)  # the prediction's slope along the flight (cells are contiguous)
+            if n > 1:
+                slope[1:] = np.abs(np.diff(d0)) / m.cell_in
+                slope[:-1] = np.maximum(slope[:-1], slope[1:])
+            r_pose = (
+                (tu.dimension_tol_in * np.minimum(d0 / self._depth, 1.5)) ** 2
+                + (tu.overhang_tol_in * riser2[i * n : (i + 1) * n]) ** 2
+                + slope**2 * self._pos_sd2
+            )
+            var = hv + self._noise_c2 * dd_dc**2 + self._r_static + r_pose
             innov = z - pred
-            g = (1.0 - eps) * np.exp(-0.5 * innov * innov / var) / np.sqrt(2.0 * math.pi * var)
-            lik = g + eps / self._span_in
-            gain = (g / lik) * hv / var
+            gk = (1.0 - eps) * np.exp(-0.5 * innov * innov / var) / np.sqrt(2.0 * math.pi * var)
+            lik = gk + eps / self._span_in
+            gain = (gk / lik) * hv / var
             hm = hm + gain * innov
             hv = hv * (1.0 - gain)
-            like *= lik
-        if pitch_deg is not None:
-            lim = tu.inclinometer_limit_deg  # both sides saturate at the inclinometer's range
-            z = min(max(pitch_deg, -lim), lim)
-            off = np.clip(m.alt_pitch[:n_alt, lo:hi], -lim, lim) - z
-            var = tu.pitch_sd_deg**2 + tu.pitch_model_sd_deg**2
-            like *= (1.0 - eps) * np.exp(-0.5 * off * off / var) + eps
-        lc = like.mean(axis=0)
-        w = self.W[:, lo:hi] * lc[None, :]
+            like = like * lik
+        return like, hm, hv, foot
+
+    def _measure(self, front_adc: int | None, rear_adc: int | None) -> None:
+        """Weight each cell by how well it predicts the readings; update its riding height.
+
+        Each beam is cast from the cell's chassis pose: the measured pitch, the contact line's height
+        from the supports under the body at that pitch with the measured flipper angles
+        (``FlightGeometry.rest_z``, the world's own physics), so the flippers' part in the pose is
+        measured, never assumed. Alternative pitches (a reading at the rail) are merged by moments.
+        """
+        m = self.model
+        assert m is not None
+        lo, hi = self.lo, self.hi
+        s = m.s[lo:hi]
+        alts = [self._beams_like(s, th, lo, hi, (front_adc, rear_adc)) for th in self._pose_pitches(lo, hi)]
+        if len(alts) == 1:
+            like, hm, hv, foot = alts[0]
+        else:
+            ls = np.array([a[0] for a in alts])
+            like = ls.mean(axis=0)
+            rho = ls / np.where(like > 0.0, like * len(alts), 1.0)[None, :]
+            hms, hvs = np.array([a[1] for a in alts]), np.array([a[2] for a in alts])
+            hm = (rho * hms).sum(axis=0)
+            hv = (rho * (hvs + (hms - hm[None, :]) ** 2)).sum(axis=0)
+            foot = np.array([a[3] for a in alts])[np.argmax(ls, axis=0), np.arange(hi - lo)]
+        self._cnt[lo:hi] = self.geom.nosings_passed(foot)
+        w = self.W[:, lo:hi] * like[None, :]
         total = float(w.sum())
         if not total > 0.0 or not math.isfinite(total):
             return  # nothing explains the readings: keep the prediction (never crash)
         w /= total
-        rho = like / np.where(lc > 0.0, lc * n_alt, 1.0)[None, :]
-        mean = (rho * hm).sum(axis=0)
-        self.hm[lo:hi] = mean
-        self.hv[lo:hi] = (rho * (hv + (hm - mean[None, :]) ** 2)).sum(axis=0)
+        self.hm[lo:hi] = hm
+        self.hv[lo:hi] = hv
         self.W[:, lo:hi] = w
         wc = w.sum(axis=0)
         keep = np.flatnonzero(wc > _TINY * wc.max())
@@ -460,7 +501,7 @@ class StairEstimator:
         w = self.W[:, lo:hi]
         wc = w.sum(axis=0)
         wc = wc / wc.sum()
-        counts = m.count[lo:hi]
+        counts = self._cnt[lo:hi]
         c0 = int(counts.min())
         pk = np.bincount(counts - c0, weights=wc)
         best = int(np.argmax(pk))
