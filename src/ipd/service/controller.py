@@ -217,6 +217,14 @@ class Controller:
         return self.supervisor.lifecycle.state
 
     @property
+    def routes(self, destination: Address) -> bool:
+        """Whether a datagram for ``destination`` can reach anything here: a hosted component, or
+        (with discovery) the node-manager address this node answers for. The service drops the
+        rest before the tick as unroutable."""
+        if self.node.route(destination) is not None:
+            return True
+        return self.discovery is not None and self.discovery.answers_for(destination) is not None
+
     def shut_down(self) -> bool:
         return self.supervisor.lifecycle.top == "Shutdown"
 

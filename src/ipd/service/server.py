@@ -211,7 +211,7 @@ class DatagramQueue:
         except jc.DecodeError:
             return "malformed"
         assert self.route is not None
-        return "unroutable" if self.route(header.destination) is None else None
+        return None if self.route(header.destination) else "unroutable"
 
     def _drop(self, why: str, framing: str, data: bytes, addr: Any) -> None:
         t = self.clock()
@@ -414,7 +414,7 @@ class Service:
         self.loop_ = tick
         http = await self.http.start() if self.http is not None else None
         observed = {o.name: await o.start() for o in self.observers}
-        inbox = self.inbox = DatagramQueue(tick.now, route=self.controller.node.route)
+        inbox = self.inbox = DatagramQueue(tick.now, route=self.controller.routes)
         tick.drain = inbox.drain
         try:
             transport, protocol = await loop.create_datagram_endpoint(
