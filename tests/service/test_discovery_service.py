@@ -64,8 +64,9 @@ def test_malformed_judp_is_counted_and_dropped(tmp_path):
     finally:
         assert service.stop() == 0
         s.close()
-    last = service.ticks()[-1]
-    assert last["counters"]["malformed"] >= 1
+    # Dropped by the service before the tick, and counted on the next tick line (docs/trace_format.md).
+    dropped = [t["inbound_dropped"] for t in service.ticks() if t.get("inbound_dropped")]
+    assert sum(d.get("malformed", 0) for d in dropped) >= 1
 
 
 def test_a_non_loopback_bind_without_an_allow_list_warns_once(tmp_path):

@@ -216,7 +216,6 @@ class Controller:
     def state(self) -> str:
         return self.supervisor.lifecycle.state
 
-    @property
     def routes(self, destination: Address) -> bool:
         """Whether a datagram for ``destination`` can reach anything here: a hosted component, or
         (with discovery) the node-manager address this node answers for. The service drops the
@@ -225,6 +224,7 @@ class Controller:
             return True
         return self.discovery is not None and self.discovery.answers_for(destination) is not None
 
+    @property
     def shut_down(self) -> bool:
         return self.supervisor.lifecycle.top == "Shutdown"
 
