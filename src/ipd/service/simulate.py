@@ -17,6 +17,7 @@ from typing import Any
 
 from py_trees.common import Status
 
+from ipd.core.perception import Percepts
 from ipd.core.profile import ANDROS, PlatformProfile
 from ipd.core.stair_geometry import StairParams
 from ipd.hardware.base import Hardware
@@ -51,8 +52,21 @@ class SimTick:
     robot: Hardware
 
     @property
+    def k(self) -> int:
+        return self.tick.k
+
+    @property
     def t(self) -> float:
         return self.tick.t
+
+    @property
+    def percepts(self) -> Percepts | None:
+        return self.tick.percepts
+
+    @property
+    def truth(self) -> Any:
+        """The world's ground truth after the tick (for summaries and tests, never the controller)."""
+        return self.tick.truth
 
     @property
     def stage_name(self) -> str:
