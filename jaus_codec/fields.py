@@ -202,10 +202,6 @@ class Layout:
         """Names of the fields a presence vector puts on the wire (reserved bits say nothing)."""
         return tuple(name for bit, name in enumerate(self.names) if pv >> bit & 1)
 
-    def presence_of(self, values: dict[str, object]) -> int:
-        """Presence vector of the fields that are not None."""
-        return self._presence_of(values)
-
     def _compile_presence(self):
         terms = " | ".join(f"(values[{name!r}] is not None) << {bit}" for bit, name in enumerate(self.names))
         env: dict[str, object] = {}

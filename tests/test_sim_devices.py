@@ -19,14 +19,20 @@ from ipd.hardware.sensor_board import BoardDecoder
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def read_for(fd: int, seconds: float) -> bytes:
-    out = b""
-    end = time.monotonic() + seconds
-    while (left := end - time.monotonic()) > 0:
+DEADLINE_S = 20.0
+"""Generous: the device simulator answers within a tick or two; a loaded machine may be slow."""
+
+
+def read_until(fd: int, decoder, done, deadline_s: float = DEADLINE_S) -> list:
+    """Feed ``decoder`` from ``fd`` until ``done(items)`` is true of what it decoded, or the deadline
+    passes (the caller's assert then fails)."""
+    items: list = []
+    end = time.monotonic() + deadline_s
+    while not done(items) and (left := end - time.monotonic()) > 0:
         r, _, _ = select.select([fd], [], [], left)
         if r:
-            out += os.read(fd, 4096)
-    return out
+            items += decoder.feed(os.read(fd, 4096))
+    return items
 
 
 def test_sim_devices_serves_three_ptys_and_obeys_the_link():
@@ -44,23 +50,26 @@ def test_sim_devices_serves_three_ptys_and_obeys_the_link():
             k: os.open(info[k], os.O_RDWR | os.O_NOCTTY) for k in ("compass", "sensor_board", "andros_link")
         }
         compass, board = CompassDecoder(), BoardDecoder()
-        first = compass.feed(read_for(fds["compass"], 0.5))
-        frames = board.feed(read_for(fds["sensor_board"], 0.3))
+        first = read_until(fds["compass"], compass, bool)
+        frames = read_until(fds["sensor_board"], board, bool)
         assert first and abs(first[-1].heading_deg - 90.0) < 0.2
         assert frames and board.counts["crc"] == 0
         assert 200 <= frames[-1].ir_front <= 220  # level on the floor: the mounting height
-        # Turn clockwise at 100 %: the compass must show the heading rising, lag and all.
+        # Turn clockwise at 100 %: the compass must show the heading rising, lag and all. The link is
+        # fed at its 5 Hz (one command each 0.2 s of compass data) until the heading is past 110 deg.
         link = fds["andros_link"]
         os.write(link, encode_init())
-        for seq in range(8):
-            os.write(link, encode_control(seq, ActuatorCommand(0.0, 100.0)))
-            time.sleep(0.2)
-        later = compass.feed(read_for(fds["compass"], 0.3))
-        assert later[-1].heading_deg > 110.0
+        sent, later, end = 0, [], time.monotonic() + DEADLINE_S
+        turned = lambda items: bool(items) and items[-1].heading_deg > 110.0  # noqa: E731
+        while not turned(later) and time.monotonic() < end:
+            os.write(link, encode_control(sent, ActuatorCommand(0.0, 100.0)))
+            sent += 1
+            later += read_until(fds["compass"], compass, turned, deadline_s=0.2)  # the link's 5 Hz
+        assert turned(later)
         for fd in fds.values():
             os.close(fd)
     finally:
         proc.send_signal(signal.SIGTERM)
         _, err = proc.communicate(timeout=10)
     assert proc.returncode == 0, err
-    assert json.loads(err.strip().splitlines()[-1])["commands"] >= 8
+    assert json.loads(err.strip().splitlines()[-1])["commands"] >= sent

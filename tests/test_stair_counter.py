@@ -186,8 +186,7 @@ SWEEP_REAR = [100] * 8 + [105, 110, 115, 120, 125, 130, 133, 136, 139, 140, 132,
 
 
 def _sweep_count(drive_sign, downhill) -> tuple[int, list[int]]:
-    c = StairCounter()
-    c.downhill = downhill
+    c = StairCounter(downhill=downhill)
     events = [c.update(f, r, drive_sign) for f, r in zip(SWEEP_FRONT, SWEEP_REAR, strict=True)]
     return c.count, [e for e in events if e]
 
@@ -252,8 +251,7 @@ def _tilted_descent(steps: int, lag: int = 8) -> tuple[list, list]:
 @pytest.mark.parametrize("steps", [1, 2])
 def test_a_slow_ramp_driven_downhill_counts_one_step_per_riser(steps):
     front, rear = _tilted_descent(steps)
-    c = StairCounter()
-    c.downhill = 1  # Perception.reset("descend")
+    c = StairCounter(downhill=1)  # as Perception.reset("descend") sets it
     deltas = [c.update(f, r, drive_sign=1) for f, r in zip(front, rear, strict=True)]
     assert [d for d in deltas if d] == [1] * steps  # front and rear pair into one step each
     assert c.pending is None
@@ -264,8 +262,7 @@ def test_a_slow_ramp_is_not_a_nosing_without_the_downhill_drive():
     front, rear = _tilted_descent(1)
     assert count_trace(front, rear) == []
     for downhill, drive in ((None, 1), (-1, 1), (1, 0)):
-        c = StairCounter()
-        c.downhill = downhill
+        c = StairCounter(downhill=downhill)
         assert not any(c.update(f, r, drive_sign=drive) for f, r in zip(front, rear, strict=True))
 
 
@@ -278,8 +275,7 @@ TRAIL_TURN = [100] * 14 + [110, 120, 130, 140, 130, 120, 110, 100] + [100] * 6
 
 
 def _pitched_count(rear: list[int], pitch: list[float]) -> int:
-    c = StairCounter()
-    c.downhill = 1  # Perception.reset("descend")
+    c = StairCounter(downhill=1)  # as Perception.reset("descend") sets it
     for f, r, p in zip(LEAD_TURN, rear, pitch, strict=True):
         c.update(f, r, drive_sign=1, pitch_deg=p)
     return c.count

@@ -32,8 +32,6 @@ from ipd.trees.base import (
     is_stale,
 )
 
-DEFAULT_TIMEOUT_S = 60.0
-
 
 class ComputeStairGeometry(IPDBehaviour):
     """Stair length L, pitch beta and the critical length from the Set Behavior parameters
@@ -65,7 +63,8 @@ class ComputeStairGeometry(IPDBehaviour):
 
 class AlignPlatform(IPDBehaviour):
     """Align the platform with the stair heading (thesis 3.2.3): the fuzzy turn-speed table, the
-    shortest way round, done within +-4 deg. Fails if the compass is silent or on timeout."""
+    shortest way round, done within +-4 deg. Fails if the compass is silent (a ``Timeout`` bounds
+    the wait for a first heading and the turn, ``builders.ALIGN_TIMEOUT_S``)."""
 
     READS = (PERCEPTS, STAIR_HEADING)
     WRITES = (CMD_TURN,)
@@ -75,18 +74,14 @@ class AlignPlatform(IPDBehaviour):
         name: str,
         profile: PlatformProfile = ANDROS,
         controller: str = "predictive",
-        timeout_s: float = DEFAULT_TIMEOUT_S,
     ) -> None:
         super().__init__(name, profile)
         self.controller = controller
         self.halt = heading_halt(profile, controller)
-        self.timeout_s = timeout_s
-        self.t0: float | None = None
         self.error_deg: float | None = None
 
     def initialise(self) -> None:
         self.halt.reset()
-        self.t0 = None
 
     def update(self) -> Status:
         p = self.percepts
@@ -96,14 +91,10 @@ class AlignPlatform(IPDBehaviour):
         if is_stale(p, COMPASS):
             self.write(CMD_TURN, 0.0)
             return self.fail("compass silent")
-        self.t0 = p.t if self.t0 is None else self.t0
         if p.heading_deg is None:  # the heading median warming up: wait, still
             self.write(CMD_TURN, 0.0)
             self.feedback_message = "waiting for the compass"
-            return Status.RUNNING if p.t - self.t0 <= self.timeout_s else self.fail("no heading")
-        if p.t - self.t0 > self.timeout_s:
-            self.write(CMD_TURN, 0.0)
-            return self.fail(f"not aligned after {self.timeout_s:.0f} s")
+            return Status.RUNNING
         self.error_deg = heading_error_deg(target, p.heading_deg)
         pct, done = self.halt.step(p.t, self.error_deg)
         self.write(CMD_TURN, pct)
@@ -121,8 +112,8 @@ class AlignPlatform(IPDBehaviour):
 class MoveFlipper(IPDBehaviour):
     """Move one flipper (front = aux 5, rear = aux 6) to an angle: the three fuzzy sets below /
     around / above, +-1 deg (thesis 3.2.3, fig. 3-3). The target is a number of degrees or a named
-    pose of the profile derived from beta (``FlipperPoses``). Fails if the track sensor is silent,
-    the target is outside the mechanical range, or on timeout."""
+    pose of the profile derived from beta (``FlipperPoses``). Fails if the track sensor is silent or
+    the target is outside the mechanical range (a ``Timeout`` bounds the move)."""
 
     READS = (PERCEPTS, STAIR_PITCH)
 
@@ -133,7 +124,6 @@ class MoveFlipper(IPDBehaviour):
         target: float | str,
         profile: PlatformProfile = ANDROS,
         controller: str = "predictive",
-        timeout_s: float = 20.0,
     ) -> None:
         if track not in TRACK_KEYS:
             raise ValueError(f"track must be 'front' or 'rear', not {track!r}")
@@ -144,8 +134,6 @@ class MoveFlipper(IPDBehaviour):
         self.target = target
         self.controller = controller
         self.halt = track_halt(profile, controller)
-        self.timeout_s = timeout_s
-        self.t0: float | None = None
         self.target_deg: float | None = None
         self.angle_deg: float | None = None
 
@@ -157,7 +145,6 @@ class MoveFlipper(IPDBehaviour):
 
     def initialise(self) -> None:
         self.halt.reset()
-        self.t0 = None
         self.target_deg = self.resolve_target()
 
     def update(self) -> Status:
@@ -171,16 +158,10 @@ class MoveFlipper(IPDBehaviour):
         if p is None or is_stale(p, DWT):
             self.write(self.key, 0.0)
             return self.fail(f"{self.track} track sensor silent")
-        self.t0 = p.t if self.t0 is None else self.t0
-        if angle is None:  # no reading yet: wait, still (the timeout below bounds it)
+        if angle is None:  # no reading yet: wait, still (the Timeout around the move bounds it)
             self.write(self.key, 0.0)
             self.feedback_message = f"waiting for the {self.track} track angle"
-            if p.t - self.t0 > self.timeout_s:
-                return self.fail(f"{self.track} track angle unknown")
             return Status.RUNNING
-        if p.t - self.t0 > self.timeout_s:
-            self.write(self.key, 0.0)
-            return self.fail(f"{self.track} track not at {self.target_deg:.1f} after {self.timeout_s:.0f} s")
         self.angle_deg = angle
         pct, done = self.halt.step(p.t, self.target_deg - angle)
         self.write(self.key, pct)
@@ -198,8 +179,8 @@ class MoveFlipper(IPDBehaviour):
 class Drive(IPDBehaviour):
     """Drive at a propulsive linear X percent (thesis 3.2.4-3.2.7: "the Andros is started up the
     staircase", "moved off and away"). Without ``distance_in`` it runs until pre-empted (a stage's
-    parallel ends it); with one it succeeds once that distance is dead-reckoned from the speed. Fails
-    after ``timeout_s``."""
+    parallel ends it); with one it succeeds once that distance is dead-reckoned from the commanded
+    speed, which bounds its time too (a stuck robot's dead reckoning still advances)."""
 
     READS = (PERCEPTS,)
     WRITES = (CMD_DRIVE,)
@@ -210,12 +191,10 @@ class Drive(IPDBehaviour):
         linear_pct: float,
         profile: PlatformProfile = ANDROS,
         distance_in: float | None = None,
-        timeout_s: float = 300.0,
     ) -> None:
         super().__init__(name, profile)
         self.linear_pct = linear_pct
         self.distance_in = distance_in
-        self.timeout_s = timeout_s
         self.t0: float | None = None
         self.travelled_in = 0.0
 
@@ -229,9 +208,6 @@ class Drive(IPDBehaviour):
             return self.fail("no percepts")
         self.t0 = p.t if self.t0 is None else self.t0
         elapsed = p.t - self.t0
-        if elapsed > self.timeout_s:
-            self.write(CMD_DRIVE, 0.0)
-            return self.fail(f"drive timed out after {self.timeout_s:.0f} s")
         self.travelled_in = elapsed * abs(self.linear_pct) / 100.0 * self.profile.max_speed_in_s
         if self.distance_in is not None and self.travelled_in >= self.distance_in:
             self.write(CMD_DRIVE, 0.0)

@@ -18,8 +18,6 @@ from __future__ import annotations
 import typing
 
 import py_trees
-import py_trees.logging as _pt_logging
-from py_trees.blackboard import Blackboard
 from py_trees.common import Access, Status
 
 from ipd.core.profile import ANDROS, PlatformProfile
@@ -60,11 +58,6 @@ def is_stale(percepts: Percepts, device: str) -> bool:
     return any(s == device or s.startswith(device) for s in percepts.stale)
 
 
-def blackboard_path(client: py_trees.blackboard.Client, key: str) -> str:
-    """Where ``client``'s ``key`` lives in py_trees' storage (namespace and remapping applied)."""
-    return client.remappings[Blackboard.absolute_name(client.namespace, key)]
-
-
 class IPDBehaviour(py_trees.behaviour.Behaviour):
     """A py_trees behaviour with declared blackboard access under the runner's namespace."""
 
@@ -76,35 +69,11 @@ class IPDBehaviour(py_trees.behaviour.Behaviour):
         self.profile = profile
         self.bb: py_trees.blackboard.Client | None = None
         self.namespace = DEFAULT_NAMESPACE
-        self._read_paths: dict[str, str] = {}
-        self._write_paths: dict[str, str] = {}
-
-    def tick(self) -> typing.Iterator[py_trees.behaviour.Behaviour]:
-        """py_trees' ``Behaviour.tick`` (2.x), step for step, without its per-tick costs that change
-        nothing: the debug message is formatted only when py_trees logs at DEBUG, and the status is
-        checked by type instead of against ``list(Status)`` rebuilt on every tick of every node (a
-        test runs whole behaviours both ways and compares every tick)."""
-        if _pt_logging.level < _pt_logging.Level.INFO:
-            self.logger.debug(f"{self.__class__.__name__}.tick()")
-        if self.status is not Status.RUNNING:
-            self.initialise()
-        # don't set self.status yet, terminate() may need to check what the current state is first
-        new_status = self.update()
-        if type(new_status) is not Status:
-            self.logger.error(
-                f"A behaviour returned an invalid status, setting to INVALID [{new_status}][{self.name}]"
-            )
-            new_status = Status.INVALID
-        if new_status is not Status.RUNNING:
-            self.stop(new_status)
-        self.status = new_status
-        yield self
 
     def setup(self, **kwargs: typing.Any) -> None:
         """Register this behaviour's keys under ``namespace`` (a kwarg of py_trees' setup)."""
         self.namespace = str(kwargs.get("namespace", DEFAULT_NAMESPACE))
         self.bb = self.attach_blackboard_client(name=self.name, namespace=self.namespace)
-        self._read_paths, self._write_paths = {}, {}
         for key in self.READS:
             if key not in self.WRITES:
                 self.bb.register_key(key=key, access=Access.READ)
@@ -118,31 +87,15 @@ class IPDBehaviour(py_trees.behaviour.Behaviour):
         assert self.bb is not None
         return self.bb
 
-    # The 20 Hz tick is sacred (ARCHITECTURE.md): once py_trees has checked a key's access for this
-    # client, and while no activity stream wants to see every access, the value is read or written
-    # straight in py_trees' storage (the same dict py_trees uses), skipping its per-access checks.
     def read(self, key: str, default: typing.Any = None) -> typing.Any:
-        path = self._read_paths.get(key)
-        if path is not None and Blackboard.activity_stream is None:
-            return Blackboard.storage.get(path, default)
-        client = self._client()
+        """``key`` through this behaviour's blackboard client (``default`` while nothing has written it)."""
         try:
-            value = client.get(key)
+            return self._client().get(key)
         except KeyError:
             return default
-        if "." not in key:
-            self._read_paths[key] = blackboard_path(client, key)
-        return value
 
     def write(self, key: str, value: typing.Any) -> None:
-        path = self._write_paths.get(key)
-        if path is not None and Blackboard.activity_stream is None:
-            Blackboard.storage[path] = value
-            return
-        client = self._client()
-        client.set(key, value)
-        if "." not in key:
-            self._write_paths[key] = blackboard_path(client, key)
+        self._client().set(key, value)
 
     @property
     def percepts(self) -> Percepts:

@@ -26,7 +26,16 @@ from ipd.core.halting import CONTROLLERS
 from ipd.core.profile import ANDROS, PlatformProfile
 from ipd.core.stair_geometry import StairParams
 from ipd.trees.actions import AlignPlatform, ComputeStairGeometry, Drive, MoveFlipper, StopRobot
-from ipd.trees.conditions import FindLandingEdge, IsProtocol, WaitForPitch, WaitForSteps
+from ipd.trees.conditions import (
+    FindLandingEdge,
+    IsProtocol,
+    WaitForApex,
+    WaitForLevel,
+    WaitForNoseDown,
+    WaitForNoseRising,
+    WaitForSteps,
+)
+from ipd.trees.decorators import Timeout
 from ipd.trees.guards import SkewAlignmentGuard, StairCounterGuard
 
 ASCEND_PCT = 40.0
@@ -52,8 +61,16 @@ its lowest is the tips of the front tracks, in line with the stair line, proppin
 floor. With a 16 in flipper and a 11-15 in step hypotenuse that happens when the front axle is
 1-5 in from the last nosing, i.e. before the front beam (6 in behind the axle) is over it; the
 nose then lifts the beams off the stair line and the last nosing is seen from 7-10 in instead of
-4 (campaign seed 1, 26 runs ended 3 short that way). 2 deg is 10 sd of the TCM2 tilt noise
+4, and the count ends short (docs/CAMPAIGN.md, history). 2 deg is 10 sd of the TCM2 tilt noise
 (``SimNoise.tilt_sd_deg``); the pitch on the stair line is steady (rigid body on the nosings)."""
+ALIGN_TIMEOUT_S = 60.0
+"""Align platform: a half turn (180 deg) at the profile's 30 deg/s is 6 s at full rate; the fuzzy
+table slows the turn near the heading, so this bounds a stalled turn or a compass that never warms up."""
+FLIPPER_TIMEOUT_S = 20.0
+"""A flipper move: its whole mechanical range (-65..85 deg, thesis 2.1) at 20 deg/s is 7.5 s; the
+fuzzy sets slow the last degrees, so this bounds a jammed flipper or a silent track sensor."""
+WAIT_TIMEOUT_S = 180.0
+"""A wait for a place on the flight (a count, the landing edge, a pitch band)."""
 CLEAR_IN = 40.0
 """Drive this far past the level point: half the chassis plus a flipper plus 4 in, so the whole body,
 flipper tips included, is off the flight (on the landing or the floor)."""
@@ -78,8 +95,13 @@ def _check(controller: str) -> None:
         raise ValueError(f"unknown controller {controller!r} (expected one of {', '.join(CONTROLLERS)})")
 
 
-def _flip(tag: str, track: str, pose: str, profile: PlatformProfile, controller: str) -> MoveFlipper:
-    return MoveFlipper(f"{tag} {track} tracks {pose.replace('_', ' ')}", track, pose, profile, controller)
+def _timed(node: Behaviour, duration_s: float) -> Timeout:
+    return Timeout(node, duration_s)
+
+
+def _flip(tag: str, track: str, pose: str, profile: PlatformProfile, controller: str) -> Timeout:
+    name = f"{tag} {track} tracks {pose.replace('_', ' ')}"
+    return _timed(MoveFlipper(name, track, pose, profile, controller), FLIPPER_TIMEOUT_S)
 
 
 def ascend_protocol_1(profile: PlatformProfile = ANDROS, controller: str = "predictive") -> Behaviour:
@@ -110,7 +132,7 @@ def ascend_protocol_2(profile: PlatformProfile = ANDROS, controller: str = "pred
         _flip(t, "front", "aligned_with_beta", profile, controller),
         _flip(t, "rear", "parallel_to_ground", profile, controller),
     ]
-    two_steps = WaitForSteps(f"{t} two steps", count=2, profile=profile)
+    two_steps = _timed(WaitForSteps(f"{t} two steps", count=2, profile=profile), WAIT_TIMEOUT_S)
     in_line = [_flip(t, "front", "parallel_with_stair_line", profile, controller)]
     return py_trees.composites.Sequence(
         "Ascend protocol 2",
@@ -186,7 +208,7 @@ def descend_protocol_2(profile: PlatformProfile = ANDROS, controller: str = "pre
     on_flight = _any(
         f"{t}.3 until",
         [
-            WaitForPitch(f"{t} on the flight", "on_flight", profile),
+            _timed(WaitForNoseDown(f"{t} on the flight", profile), WAIT_TIMEOUT_S),
             Drive(
                 f"{t}.3 drive",
                 DESCEND_PCT,
@@ -201,13 +223,12 @@ def descend_protocol_2(profile: PlatformProfile = ANDROS, controller: str = "pre
     third_to_last = _any(
         f"{t}.4 until",
         [
-            WaitForSteps(f"{t} third to last step", from_end=2, profile=profile),
-            WaitForPitch(
-                f"{t} front tracks meet the floor",
-                "nose_rising",
-                profile,
-                fraction=ON_LINE_FRACTION,
-                rise_deg=FLOOR_RISE_DEG,
+            _timed(WaitForSteps(f"{t} third to last step", from_end=2, profile=profile), WAIT_TIMEOUT_S),
+            _timed(
+                WaitForNoseRising(
+                    f"{t} front tracks meet the floor", profile, ON_LINE_FRACTION, FLOOR_RISE_DEG
+                ),
+                WAIT_TIMEOUT_S,
             ),
             _level(t, "floor early", profile),
         ],
@@ -247,16 +268,16 @@ def _any(name: str, children: list[Behaviour]) -> py_trees.composites.Parallel:
     return py_trees.composites.Parallel(name, ParallelPolicy.SuccessOnOne(), children)
 
 
-def _edge(tag: str, profile: PlatformProfile) -> FindLandingEdge:
-    return FindLandingEdge(f"{tag} end of world", profile)
+def _edge(tag: str, profile: PlatformProfile) -> Timeout:
+    return _timed(FindLandingEdge(f"{tag} end of world", profile), WAIT_TIMEOUT_S)
 
 
-def _last_step(tag: str, profile: PlatformProfile) -> WaitForSteps:
-    return WaitForSteps(f"{tag} last step", from_end=0, profile=profile)
+def _last_step(tag: str, profile: PlatformProfile) -> Timeout:
+    return _timed(WaitForSteps(f"{tag} last step", from_end=0, profile=profile), WAIT_TIMEOUT_S)
 
 
-def _level(tag: str, where: str, profile: PlatformProfile) -> WaitForPitch:
-    return WaitForPitch(f"{tag} level on the {where}", "level", profile)
+def _level(tag: str, where: str, profile: PlatformProfile) -> Timeout:
+    return _timed(WaitForLevel(f"{tag} level on the {where}", profile), WAIT_TIMEOUT_S)
 
 
 def _clear(tag: str, number: int, what: str, pct: float, profile: PlatformProfile) -> Stage:
@@ -269,7 +290,7 @@ def _over_the_apex(tag: str, number: int, profile: PlatformProfile, controller: 
     """Front tracks down to catch the robot as it passes the apex (thesis 3.2.5, fig. 3-7c), then,
     beyond the thesis, front tracks back parallel to the ground once the body tips onto the landing,
     so that it does not stand propped on its flipper tips."""
-    over = WaitForPitch(f"{tag} over the apex", "over_apex", profile, fraction=0.5)
+    over = _timed(WaitForApex(f"{tag} over the apex", profile, fraction=0.5), WAIT_TIMEOUT_S)
     catch = [_flip(tag, "front", "down_to_catch", profile, controller)]
     flat = [_flip(tag, "front", "parallel_to_ground", profile, controller)]
     return [
@@ -308,7 +329,7 @@ def opening_sequence(params: StairParams, profile: PlatformProfile, controller: 
     """Steps 1-2 of fig. 3-4: stair geometry, then align platform."""
     return [
         ComputeStairGeometry("Compute stair geometry", params, profile),
-        AlignPlatform("Align platform", profile, controller),
+        _timed(AlignPlatform("Align platform", profile, controller), ALIGN_TIMEOUT_S),
     ]
 
 
@@ -364,9 +385,11 @@ def aux_actuator_tree(
     _check(controller)
     children: list[Behaviour] = []
     if front_deg is not None:
-        children.append(MoveFlipper("Aux 5: front track", "front", float(front_deg), profile, controller))
+        front = MoveFlipper("Aux 5: front track", "front", float(front_deg), profile, controller)
+        children.append(_timed(front, FLIPPER_TIMEOUT_S))
     if rear_deg is not None:
-        children.append(MoveFlipper("Aux 6: rear track", "rear", float(rear_deg), profile, controller))
+        rear = MoveFlipper("Aux 6: rear track", "rear", float(rear_deg), profile, controller)
+        children.append(_timed(rear, FLIPPER_TIMEOUT_S))
     return py_trees.composites.Parallel(
         "Set Auxiliary Actuators", ParallelPolicy.SuccessOnAll(synchronise=True), children
     )

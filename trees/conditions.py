@@ -1,9 +1,12 @@
 """Condition behaviours: the protocol arbiter's test and the waits that trigger protocol stages.
 
-Waits are RUNNING until their event, SUCCESS on it, FAILURE on a timeout (the robot has stalled).
+Waits are RUNNING until their event and SUCCESS on it; the ``Timeout`` decorator the builders put
+around each wait (``ipd.trees.decorators``) makes one FAILURE when the robot has stalled.
 """
 
 from __future__ import annotations
+
+import typing
 
 from py_trees.common import Status
 
@@ -18,6 +21,9 @@ from ipd.trees.base import (
     IPDBehaviour,
     is_stale,
 )
+
+if typing.TYPE_CHECKING:
+    from ipd.core.perception import Percepts
 
 
 class IsProtocol(IPDBehaviour):
@@ -36,28 +42,15 @@ class IsProtocol(IPDBehaviour):
 
 
 class _Wait(IPDBehaviour):
-    """Shared timeout handling of the waits."""
-
-    def __init__(self, name: str, profile: PlatformProfile = ANDROS, timeout_s: float = 180.0) -> None:
-        super().__init__(name, profile)
-        self.timeout_s = timeout_s
-        self.t0: float | None = None
-
-    def initialise(self) -> None:
-        self.t0 = None
+    """A wait: RUNNING until ``reached`` (SUCCESS); a ``Timeout`` around it bounds how long."""
 
     def update(self) -> Status:
         p = self.percepts
         if p is None:
             return self.fail("no percepts")
-        self.t0 = p.t if self.t0 is None else self.t0
-        if self.reached(p):
-            return Status.SUCCESS
-        if p.t - self.t0 > self.timeout_s:
-            return self.fail(f"{self.name}: timed out after {self.timeout_s:.0f} s")
-        return Status.RUNNING
+        return Status.SUCCESS if self.reached(p) else Status.RUNNING
 
-    def reached(self, p) -> bool:  # pragma: no cover - abstract
+    def reached(self, p: Percepts) -> bool:  # pragma: no cover - abstract
         raise NotImplementedError
 
 
@@ -74,18 +67,16 @@ class WaitForSteps(_Wait):
         count: int | None = None,
         from_end: int | None = None,
         profile: PlatformProfile = ANDROS,
-        timeout_s: float = 180.0,
     ) -> None:
         if (count is None) == (from_end is None):
             raise ValueError("give exactly one of count or from_end")
-        super().__init__(name, profile, timeout_s)
+        super().__init__(name, profile)
         self.count = count
         self.from_end = from_end
         self.wanted: int | None = None
         self.counted: int | None = None
 
     def initialise(self) -> None:
-        super().initialise()
         steps = self.read(STAIR_STEPS)
         if self.count is not None:
             self.wanted = self.count
@@ -98,7 +89,7 @@ class WaitForSteps(_Wait):
             return self.fail("flight length unknown")
         return super().update()
 
-    def reached(self, p) -> bool:
+    def reached(self, p: Percepts) -> bool:
         self.counted = self.read(COUNTER_STEPS, 0)
         self.feedback_message = f"step {self.counted} of {self.wanted}"
         return self.counted >= self.wanted
@@ -112,56 +103,15 @@ class FindLandingEdge(_Wait):
 
     READS = (PERCEPTS,)
 
-    def reached(self, p) -> bool:
+    def reached(self, p: Percepts) -> bool:
         return bool(p.end_of_world)
 
 
-PITCH_MODES = ("level", "on_flight", "over_apex", "nose_rising")
-
-
-class WaitForPitch(_Wait):
-    """Wait until the chassis pitch (compass tilt, thesis 2.3.3) reaches a band that marks a place on
-    the flight: ``level`` (|pitch| <= ``level_deg`` for ``hold_s``: on the landing or the floor) or
-    ``on_flight`` (nose down by at least ``fraction`` x beta: the main tracks are on the stairs,
-    thesis 3.2.7) or ``over_apex`` (climbing, the pitch has fallen to ``fraction`` x the highest
-    pitch seen since the wait began: the body is tipping onto the landing). The apex is relative to
-    the peak, not to beta, because a short flight never pitches the body to beta (a 2-step flight
-    under a 40 in chassis tops out near asin(2 rise / 40)); a peak under ``min_peak_deg`` is no
-    climb and triggers nothing. ``nose_rising`` (descending): once the body has pitched nose down by
-    ``fraction`` x beta (on the stair line), the pitch has risen ``rise_deg`` above the lowest seen
-    since: something ahead (the floor, under front tracks in line with the stair line) is lifting
-    the nose, and the IR beams with it, off the stair line. Fails if the compass is silent."""
+class _PitchWait(_Wait):
+    """A wait on the chassis pitch (compass tilt, thesis 2.3.3): a band that marks a place on the
+    flight. Fails if the compass is silent; a pitch not yet known is not reached."""
 
     READS = (PERCEPTS, STAIR_PITCH)
-
-    def __init__(
-        self,
-        name: str,
-        mode: str = "level",
-        profile: PlatformProfile = ANDROS,
-        level_deg: float = 4.0,
-        hold_s: float = 0.5,
-        fraction: float = 0.7,
-        timeout_s: float = 180.0,
-        min_peak_deg: float = 5.0,
-        rise_deg: float = 2.0,
-    ) -> None:
-        if mode not in PITCH_MODES:
-            raise ValueError(f"mode must be one of {', '.join(PITCH_MODES)}, not {mode!r}")
-        super().__init__(name, profile, timeout_s)
-        self.mode = mode
-        self.level_deg = level_deg
-        self.hold_s = hold_s
-        self.fraction = fraction
-        self.min_peak_deg = min_peak_deg
-        self.rise_deg = rise_deg
-        self.since: float | None = None
-        self.peak_deg: float | None = None
-
-    def initialise(self) -> None:
-        super().initialise()
-        self.since = None
-        self.peak_deg = None
 
     def update(self) -> Status:
         p = self.percepts
@@ -169,28 +119,102 @@ class WaitForPitch(_Wait):
             return self.fail("compass silent")
         return super().update()
 
-    def extras(self) -> dict:
-        if self.mode == "over_apex":
-            return {"peak_deg": self.peak_deg}
-        return {"trough_deg": self.peak_deg} if self.mode == "nose_rising" else {}
-
-    def reached(self, p) -> bool:
-        pitch = p.pitch_deg
-        if pitch is None:
-            self.since = None
+    def reached(self, p: Percepts) -> bool:
+        if p.pitch_deg is None:
+            self.lost()
             return False
-        self.feedback_message = f"pitch {pitch:+.1f} deg"
-        if self.mode == "on_flight":
-            return pitch <= -self.fraction * self.read(STAIR_PITCH, 0.0)
-        if self.mode == "over_apex":
-            self.peak_deg = pitch if self.peak_deg is None else max(self.peak_deg, pitch)
-            return self.peak_deg >= self.min_peak_deg and pitch <= self.fraction * self.peak_deg
-        if self.mode == "nose_rising":  # peak_deg holds the trough (the most nose-down) here
-            self.peak_deg = pitch if self.peak_deg is None else min(self.peak_deg, pitch)
-            on_line = self.peak_deg <= -self.fraction * self.read(STAIR_PITCH, 0.0)
-            return on_line and pitch >= self.peak_deg + self.rise_deg
+        self.feedback_message = f"pitch {p.pitch_deg:+.1f} deg"
+        return self.pitch_reached(p.t, p.pitch_deg)
+
+    def lost(self) -> None:
+        """The pitch is unknown this tick (what a hold must forget)."""
+
+    def pitch_reached(self, t: float, pitch: float) -> bool:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+
+class WaitForLevel(_PitchWait):
+    """|pitch| <= ``level_deg`` for ``hold_s``: the body rests on the landing or the floor."""
+
+    def __init__(
+        self, name: str, profile: PlatformProfile = ANDROS, level_deg: float = 4.0, hold_s: float = 0.5
+    ) -> None:
+        super().__init__(name, profile)
+        self.level_deg = level_deg
+        self.hold_s = hold_s
+        self.since: float | None = None
+
+    def initialise(self) -> None:
+        self.since = None
+
+    def lost(self) -> None:
+        self.since = None
+
+    def pitch_reached(self, t: float, pitch: float) -> bool:
         if abs(pitch) > self.level_deg:
             self.since = None
             return False
-        self.since = p.t if self.since is None else self.since
-        return p.t - self.since >= self.hold_s
+        self.since = t if self.since is None else self.since
+        return t - self.since >= self.hold_s
+
+
+class WaitForNoseDown(_PitchWait):
+    """Nose down by at least ``fraction`` x beta: the main tracks are on the stairs (thesis 3.2.7)."""
+
+    def __init__(self, name: str, profile: PlatformProfile = ANDROS, fraction: float = 0.7) -> None:
+        super().__init__(name, profile)
+        self.fraction = fraction
+
+    def pitch_reached(self, t: float, pitch: float) -> bool:
+        return pitch <= -self.fraction * self.read(STAIR_PITCH, 0.0)
+
+
+class WaitForApex(_PitchWait):
+    """Climbing, the pitch has fallen to ``fraction`` x the highest pitch seen since the wait began:
+    the body is tipping onto the landing. The apex is relative to the peak, not to beta, because a
+    short flight never pitches the body to beta (a 2-step flight under a 40 in chassis tops out near
+    asin(2 rise / 40)); a peak under ``min_peak_deg`` is no climb and triggers nothing."""
+
+    def __init__(
+        self, name: str, profile: PlatformProfile = ANDROS, fraction: float = 0.7, min_peak_deg: float = 5.0
+    ) -> None:
+        super().__init__(name, profile)
+        self.fraction = fraction
+        self.min_peak_deg = min_peak_deg
+        self.peak_deg: float | None = None
+
+    def initialise(self) -> None:
+        self.peak_deg = None
+
+    def pitch_reached(self, t: float, pitch: float) -> bool:
+        self.peak_deg = pitch if self.peak_deg is None else max(self.peak_deg, pitch)
+        return self.peak_deg >= self.min_peak_deg and pitch <= self.fraction * self.peak_deg
+
+    def extras(self) -> dict:
+        return {"peak_deg": self.peak_deg}
+
+
+class WaitForNoseRising(_PitchWait):
+    """Descending: once the body has pitched nose down by ``fraction`` x beta (on the stair line),
+    the pitch has risen ``rise_deg`` above the lowest seen since: something ahead (the floor, under
+    front tracks in line with the stair line) is lifting the nose, and the IR beams with it, off the
+    stair line."""
+
+    def __init__(
+        self, name: str, profile: PlatformProfile = ANDROS, fraction: float = 0.7, rise_deg: float = 2.0
+    ) -> None:
+        super().__init__(name, profile)
+        self.fraction = fraction
+        self.rise_deg = rise_deg
+        self.trough_deg: float | None = None
+
+    def initialise(self) -> None:
+        self.trough_deg = None
+
+    def pitch_reached(self, t: float, pitch: float) -> bool:
+        self.trough_deg = pitch if self.trough_deg is None else min(self.trough_deg, pitch)
+        on_line = self.trough_deg <= -self.fraction * self.read(STAIR_PITCH, 0.0)
+        return on_line and pitch >= self.trough_deg + self.rise_deg
+
+    def extras(self) -> dict:
+        return {"trough_deg": self.trough_deg}

@@ -7,12 +7,11 @@ linear X = ``cmd/drive_pct`` (only the protocol's Drive writes it), rotational Z
 ``cmd/front_track_pct`` / ``cmd/rear_track_pct``; the sum is clamped to -100..100. Once the tree has
 finished (SUCCESS or FAILURE) the runner outputs STOP and ticks it no more.
 
-The 20 Hz tick is sacred (ARCHITECTURE.md): what never changes while a tree lives (node order, names,
-types, parents, stage numbers, which nodes report values) is worked out once here, and the runner's
-own blackboard keys are read and written straight from py_trees' storage when no activity stream is
-on (``blackboard_path``). ``TreeRecorder`` is the trace's view of the tree (docs/trace_format.md,
-version 2): its structure once, then per tick one status character a node and only the feedback and
-values that changed.
+The tree is py_trees' own ``BehaviourTree`` and every blackboard key goes through a blackboard client
+(tools/bench_tree.py measures what that costs: well inside the 50 ms tick; ``_Tree`` says which one
+cost of py_trees' tick is left out, and why). ``TreeRecorder`` is the trace's view of the tree
+(docs/trace_format.md, version 2), a visitor of that ``BehaviourTree``: its structure once, then per
+tick one status character a node and only the feedback and values that changed.
 """
 
 from __future__ import annotations
@@ -22,7 +21,6 @@ import typing
 
 import py_trees
 from py_trees.behaviour import Behaviour
-from py_trees.blackboard import Blackboard
 from py_trees.common import Status
 
 from ipd.core.frames import STOP, ActuatorCommand
@@ -38,7 +36,6 @@ from ipd.trees.base import (
     PERCEPTS,
     STAIR_PROTOCOL,
     IPDBehaviour,
-    blackboard_path,
 )
 
 if typing.TYPE_CHECKING:
@@ -63,19 +60,48 @@ def walk(root: Behaviour) -> typing.Iterator[tuple[Behaviour, Behaviour | None]]
         stack.extend((c, node) for c in reversed(node.children))
 
 
+class _Tree(py_trees.trees.BehaviourTree):
+    """py_trees' ``BehaviourTree`` with its tick's one cost that changes nothing left out: after
+    ticking, ``BehaviourTree.tick`` walks the whole tree (every node, each tick) to show it to the
+    visitors that ask for the full tree; with no such visitor (the trace's ``TreeRecorder`` sees only
+    ticked nodes) that walk is skipped. It is the one fast path the trees keep: tools/bench_tree.py
+    measured it as about a third of a tree tick, paid on every tick of every campaign run. With a full
+    visitor, or pre/post tick handlers, the tick is py_trees' own."""
+
+    def tick(
+        self,
+        pre_tick_handler: typing.Callable[[py_trees.trees.BehaviourTree], None] | None = None,
+        post_tick_handler: typing.Callable[[py_trees.trees.BehaviourTree], None] | None = None,
+    ) -> None:
+        visitors = self.visitors
+        if pre_tick_handler or post_tick_handler or self.pre_tick_handlers or self.post_tick_handlers:
+            return super().tick(pre_tick_handler, post_tick_handler)
+        if any(v.full for v in visitors):
+            return super().tick()
+        for visitor in visitors:
+            visitor.initialise()
+        for node in self.root.tick():
+            for visitor in visitors:
+                node.visit(visitor)
+        for visitor in visitors:
+            visitor.finalise()
+        self.count += 1
+        return None
+
+
 class BehaviorRunner:
-    """One tree, one namespace of blackboard keys, one command a tick."""
+    """One tree (a py_trees ``BehaviourTree``), one namespace of blackboard keys, one command a tick."""
 
     def __init__(self, root: Behaviour, profile: PlatformProfile = ANDROS, namespace: str = "ipd") -> None:
         self.root = root
         self.profile = profile
         self.namespace = namespace.strip("/") or "ipd"
-        names = [n.name for n, _ in walk(root)]
+        self.nodes = list(walk(root))
+        names = [n.name for n, _ in self.nodes]
         dupes = sorted({n for n in names if names.count(n) > 1})
         if dupes:
             raise ValueError(f"node names must be unique: {dupes}")
-        self.nodes = list(walk(root))
-        self._ids = {id(n): i for i, (n, _) in enumerate(self.nodes)}
+        ids = {id(n): i for i, (n, _) in enumerate(self.nodes)}
         # The static part of every snapshot row, once per tree (snapshot() is called every tick).
         self._rows: list[tuple[Behaviour, dict[str, typing.Any], int | None, typing.Any]] = []
         for i, (node, parent) in enumerate(self.nodes):
@@ -83,22 +109,21 @@ class BehaviorRunner:
                 "id": i,
                 "name": node.name,
                 "type": type(node).__name__,
-                "parent": None if parent is None else self._ids[id(parent)],
+                "parent": None if parent is None else ids[id(parent)],
             }
             self._rows.append((node, head, getattr(node, "stage_number", None), _extras_of(node)))
         self._stage_nodes = [n for n, _ in self.nodes if getattr(n, "stage_number", None) is not None]
         self.bb = py_trees.blackboard.Client(name=f"{self.namespace}/runner", namespace=self.namespace)
         for key in (*COMMAND_KEYS, PERCEPTS, STAIR_PROTOCOL):
             self.bb.register_key(key=key, access=py_trees.common.Access.WRITE)
-        self._path = {key: blackboard_path(self.bb, key) for key in (*COMMAND_KEYS, PERCEPTS, STAIR_PROTOCOL)}
         self._clear_commands()
         self.bb.set(STAIR_PROTOCOL, None)
-        py_trees.trees.setup(root, namespace=self.namespace)
+        self.tree = _Tree(root)
+        self.tree.setup(namespace=self.namespace)
         self.status: Status = Status.INVALID
         self.stage: int = _OPENING_STAGE
         self.stage_name: str = ""
-        self.ticks = 0
-        self.visited: list[Behaviour] = []  # the nodes the last tick ticked
+        self.halted = False
         self.last_command: ActuatorCommand = STOP
 
     # -- the tick ----------------------------------------------------------------------------------
@@ -107,10 +132,8 @@ class BehaviorRunner:
         if self.finished:
             self.last_command = STOP
             return STOP
-        self._set(PERCEPTS, percepts)
-        # root.tick_once(), keeping what it yields: the nodes ticked (as py_trees' visitors see them).
-        self.visited = list(self.root.tick())
-        self.ticks += 1
+        self.bb.set(PERCEPTS, percepts)
+        self.tree.tick()
         self.status = self.root.status
         self._track_stage()
         if self.finished:
@@ -120,9 +143,14 @@ class BehaviorRunner:
             self.last_command = self.merged()
         return self.last_command
 
+    @property
+    def ticks(self) -> int:
+        """How many times the tree has been ticked."""
+        return self.tree.count
+
     def merged(self) -> ActuatorCommand:
         """The merge rule of the module docstring, on the current blackboard."""
-        g = self._get
+        g = self.bb.get
         if g(CMD_STOP):
             return STOP
         return ActuatorCommand(
@@ -138,18 +166,18 @@ class BehaviorRunner:
             self.root.stop(Status.INVALID)
         if self.status == Status.RUNNING or self.status == Status.INVALID:
             self.status = Status.INVALID
-        self._halted = True
+        self.halted = True
         self._clear_commands()
         self.last_command = STOP
         return STOP
 
     @property
     def finished(self) -> bool:
-        return self.status in (Status.SUCCESS, Status.FAILURE) or getattr(self, "_halted", False)
+        return self.halted or self.status in (Status.SUCCESS, Status.FAILURE)
 
     @property
     def protocol(self) -> int | None:
-        return self._get(STAIR_PROTOCOL)
+        return self.bb.get(STAIR_PROTOCOL)
 
     # -- introspection -----------------------------------------------------------------------------
     def snapshot(self) -> list[dict[str, typing.Any]]:
@@ -171,20 +199,9 @@ class BehaviorRunner:
         raise KeyError(name)
 
     # -- internals ---------------------------------------------------------------------------------
-    def _get(self, key: str) -> typing.Any:
-        if Blackboard.activity_stream is None:
-            return Blackboard.storage[self._path[key]]
-        return self.bb.get(key)  # through py_trees, so the activity stream sees it
-
-    def _set(self, key: str, value: typing.Any) -> None:
-        if Blackboard.activity_stream is None:
-            Blackboard.storage[self._path[key]] = value
-        else:
-            self.bb.set(key, value)
-
     def _clear_commands(self) -> None:
         for key in COMMAND_KEYS:
-            self._set(key, False if key == CMD_STOP else 0.0)
+            self.bb.set(key, False if key == CMD_STOP else 0.0)
 
     def _track_stage(self) -> None:
         running = [n for n in self._stage_nodes if n.status == Status.RUNNING]
@@ -217,7 +234,7 @@ def _rounded(value: typing.Any) -> typing.Any:
 _ABSENT = object()
 
 
-class TreeRecorder:
+class TreeRecorder(py_trees.visitors.VisitorBase):
     """What a trace records of one runner's tree (docs/trace_format.md, version 2).
 
     ``structure`` (once per tree): ``[id, name, type, parent id, stage number]`` per node in tree order.
@@ -225,26 +242,41 @@ class TreeRecorder:
     for each node whose feedback (key ``feedback``) or values changed since the previous call, only
     the keys that changed (the first call reports every node's values, and its feedback unless empty).
 
-    A logger as an observer, as BehaviorTree.CPP's are, so recording costs the tick little: a node's
-    feedback and values change only in its own ``initialise``/``update`` (it was ticked: the runner
-    keeps the nodes py_trees yielded) or ``terminate`` (its status changed); only those nodes are
-    looked at. If the runner ticked more than once since the last call, every node is.
+    A visitor of the runner's ``BehaviourTree`` (a logger as an observer, as BehaviorTree.CPP's are),
+    so recording costs the tick little: a node's feedback and values change only in its own
+    ``initialise``/``update`` (it was ticked: py_trees shows this visitor every node it ticks) or
+    ``terminate`` (its status changed); only those nodes are looked at.
     """
 
     def __init__(self, runner: BehaviorRunner) -> None:
-        self.runner = runner
+        super().__init__(full=False)
+        tree = runner.tree
+        nodes = list(walk(tree.root))
+        self._nodes = [node for node, _ in nodes]
+        self._index = {id(node): i for i, node in enumerate(self._nodes)}
         self.structure: list[list[typing.Any]] = [
-            [h["id"], h["name"], h["type"], h["parent"], stage] for _, h, stage, _ in runner._rows
+            [
+                i,
+                node.name,
+                type(node).__name__,
+                None if parent is None else self._index[id(parent)],
+                getattr(node, "stage_number", None),
+            ]
+            for i, (node, parent) in enumerate(nodes)
         ]
         self.announced = False  # the structure has been given to a trace
-        self._nodes = [node for node, _, _, _ in runner._rows]
-        self._index = runner._ids
         # Per node: [node, extras, last raw feedback, last raw values, last recorded values].
         self._watch: list[list[typing.Any]] = [
-            [node, extras, _ABSENT, _ABSENT, {"feedback": ""}] for node, _, _, extras in runner._rows
+            [node, _extras_of(node), _ABSENT, _ABSENT, {"feedback": ""}] for node in self._nodes
         ]
-        self._seen_ticks: int | None = None  # runner.ticks at the last observe()
+        self._ticked: set[int] = set()  # nodes ticked since the last observe()
+        self._first = True
         self._statuses = ""
+        tree.add_visitor(self)
+
+    def run(self, behaviour: Behaviour) -> None:
+        """py_trees calls this for every node it ticks."""
+        self._ticked.add(self._index[id(behaviour)])
 
     def statuses(self) -> str:
         char = _CHAR_OF
@@ -253,17 +285,16 @@ class TreeRecorder:
     def observe(self) -> tuple[str, list[list[typing.Any]]]:
         """(statuses, changes) as of now; see the class docstring."""
         statuses = self.statuses()
-        runner, seen = self.runner, self._seen_ticks
-        if seen is None or runner.ticks > seen + 1:
+        if self._first:
             candidates: typing.Iterable[int] = range(len(self._watch))
         else:
-            touched = {self._index[id(n)] for n in runner.visited} if runner.ticks == seen + 1 else set()
+            touched = self._ticked
             if statuses != self._statuses:
                 touched.update(
                     i for i, (a, b) in enumerate(zip(statuses, self._statuses, strict=True)) if a != b
                 )
             candidates = sorted(touched)
-        self._seen_ticks, self._statuses = runner.ticks, statuses
+        self._first, self._ticked, self._statuses = False, set(), statuses
         return statuses, self._changes(candidates)
 
     def _changes(self, candidates: typing.Iterable[int]) -> list[list[typing.Any]]:

@@ -422,9 +422,10 @@ class SimulatedRobot:
         return self._s + u * c - w * s, self._zc + u * s + w * c, s, -c
 
     def _ir_distance(self, u: float) -> float:
+        """What the GP2D12 at ``u`` sees: its beam cast on the stairs' surface (stair frame), in inches."""
         px, pz, dx, dz = self._ir_ray(u)
         f = self.facing
-        return self.stair.raycast(f * px, pz, f * dx, dz, _IR_MAX_RANGE_IN)
+        return self.surface.raycast(f * px, pz, f * dx, dz, _IR_MAX_RANGE_IN)
 
     def _ir_foot_s(self) -> float:
         px, _, dx, _ = self._ir_ray(self.profile.ir_front_x_in)
@@ -438,12 +439,7 @@ class SimulatedRobot:
         drops = bool(self._dropouts)
         # IR stair counter: the board polls both GP2D12s through the TLC545 every tick (thesis 2.3.1).
         if not (drops and self._dropped("ir", t)):
-            c, s = math.cos(self._theta), math.sin(self._theta)
-            w, f, cast, sc, zc = p.ir_height_in, self.facing, self.surface.raycast, self._s, self._zc
-            bx, bz = f * s, -c  # the beam, stair frame
-            uf, ur = p.ir_front_x_in, p.ir_rear_x_in
-            d_front = cast(f * (sc + uf * c - w * s), zc + uf * s + w * c, bx, bz, _IR_MAX_RANGE_IN)
-            d_rear = cast(f * (sc + ur * c - w * s), zc + ur * s + w * c, bx, bz, _IR_MAX_RANGE_IN)
+            d_front, d_rear = self._ir_distance(p.ir_front_x_in), self._ir_distance(p.ir_rear_x_in)
             af, ar = self._ir_front.sample(t, d_front), self._ir_rear.sample(t, d_rear)
             cal = p.gp2d12
             self._ir_vals = (af, ar, gp2d12_distance_in(af, cal), gp2d12_distance_in(ar, cal))

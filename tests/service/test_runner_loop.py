@@ -104,16 +104,19 @@ def test_stats_summary_and_percentiles():
         stats.record((k + 1) * 1e-5, 0.0, overrun=k == 99)
     summary = stats.summary()
     assert summary["overruns"] == 1 and summary["ticks"] == 100
-    assert summary["tick_us"]["p50"] == 500.0 or abs(summary["tick_us"]["p50"] - 500.0) < 1e-6
-    assert abs(summary["tick_us"]["max"] - 1000.0) < 1e-6
+    # 10, 20, ..., 1000 us: by nearest rank the 50th, 90th and 99th of the hundred
+    for key, us in (("p50", 500.0), ("p90", 900.0), ("p99", 990.0), ("max", 1000.0)):
+        assert abs(summary["tick_us"][key] - us) < 1e-6, key
     assert sum(summary["histogram"]["counts"]) == 100
 
 
 def test_stop_robot_swallows_a_dead_link():
     class Dead(FakeHardware):
         def write(self, command, t):
+            self.writes.append((command, t))
             raise OSError("gone")
 
-    loop = TickLoop(FakeController(), Dead())
-    loop.stop_robot()
-    assert loop.last_command == STOP or loop.last_command == STOP
+    dead = Dead()
+    loop = TickLoop(FakeController(), dead)
+    loop.stop_robot(t=1.5)  # must not raise
+    assert dead.writes == [(STOP, 1.5)]  # the stop was tried on the link

@@ -8,6 +8,7 @@ from py_trees.common import Status
 from ipd.core.profile import ANDROS
 from ipd.core.stair_geometry import StairParams
 from ipd.trees.actions import AlignPlatform, ComputeStairGeometry, Drive, MoveFlipper, StopRobot
+from ipd.trees.decorators import Timeout
 
 
 def test_compute_stair_geometry_writes_l_beta_and_protocol(board):
@@ -49,10 +50,14 @@ def test_align_platform_waits_for_a_first_heading_and_fails_on_a_silent_compass(
     assert board.get("cmd/turn_pct") == 0.0
 
 
-def test_align_platform_fails_on_timeout(board):
-    node = board.bind(AlignPlatform("align", timeout_s=5.0))
+def test_align_platform_in_a_timeout_fails_and_stops_turning(board):
+    node = board.bind(Timeout(AlignPlatform("align"), 5.0))
     assert board.tick(node, t=0.0, heading_deg=90.0) is Status.RUNNING
+    assert board.tick(node, t=5.0, heading_deg=90.0) is Status.RUNNING
+    assert board.get("cmd/turn_pct") != 0.0
     assert board.tick(node, t=6.0, heading_deg=90.0) is Status.FAILURE
+    assert board.get("cmd/turn_pct") == 0.0
+    assert node.feedback_message.startswith("align: timed out after 5 s (error")
 
 
 def test_align_platform_terminated_mid_way_stops_turning(board):
@@ -93,10 +98,11 @@ def test_move_flipper_fails_without_its_sensor(board, percepts):
 
 
 def test_move_flipper_waits_still_for_a_first_reading(board):
-    node = board.bind(MoveFlipper("front", "front", 20.0, timeout_s=3.0))
+    node = board.bind(Timeout(MoveFlipper("front", "front", 20.0), 3.0))
     assert board.tick(node, t=0.0, track_front_deg=None) is Status.RUNNING
     assert board.get("cmd/front_track_pct") == 0.0
     assert board.tick(node, t=4.0, track_front_deg=None) is Status.FAILURE
+    assert node.feedback_message == "front: timed out after 3 s (waiting for the front track angle)"
 
 
 def test_move_flipper_fails_outside_the_mechanical_range(board):
@@ -105,10 +111,11 @@ def test_move_flipper_fails_outside_the_mechanical_range(board):
 
 
 def test_move_flipper_fails_on_timeout(board):
-    node = board.bind(MoveFlipper("front", "front", 20.0, timeout_s=3.0))
+    node = board.bind(Timeout(MoveFlipper("front", "front", 20.0), 3.0))
     assert board.tick(node, t=0.0) is Status.RUNNING
     assert board.tick(node, t=3.5) is Status.FAILURE
     assert board.get("cmd/front_track_pct") == 0.0
+    assert node.decorated.status is Status.INVALID  # stopped: its terminate zeroed the rate
 
 
 def test_move_flipper_terminated_mid_way_stops_the_track(board):
@@ -128,12 +135,11 @@ def test_drive_runs_until_its_distance(board):
     assert board.get("cmd/drive_pct") == 0.0
 
 
-def test_drive_without_distance_runs_and_fails_on_timeout(board):
-    node = board.bind(Drive("drive", 30.0, timeout_s=10.0))
+def test_drive_without_distance_runs_until_stopped(board):
+    node = board.bind(Drive("drive", 30.0))
     assert board.tick(node, t=0.0) is Status.RUNNING
-    assert board.tick(node, t=9.0) is Status.RUNNING
-    assert board.tick(node, t=10.5) is Status.FAILURE
-    assert board.get("cmd/drive_pct") == 0.0
+    assert board.tick(node, t=900.0) is Status.RUNNING
+    assert board.get("cmd/drive_pct") == 30.0
 
 
 def test_drive_terminated_mid_way_stops(board):

@@ -5,7 +5,16 @@ from __future__ import annotations
 import pytest
 from py_trees.common import Status
 
-from ipd.trees.conditions import FindLandingEdge, IsProtocol, WaitForPitch, WaitForSteps
+from ipd.trees.conditions import (
+    FindLandingEdge,
+    IsProtocol,
+    WaitForApex,
+    WaitForLevel,
+    WaitForNoseDown,
+    WaitForNoseRising,
+    WaitForSteps,
+)
+from ipd.trees.decorators import Timeout
 from ipd.trees.guards import SkewAlignmentGuard, StairCounterGuard
 
 
@@ -45,13 +54,19 @@ def test_wait_for_steps_follows_a_count_that_goes_back(board):
 
 
 def test_waits_fail_on_timeout(board):
-    node = board.bind(WaitForSteps("w", count=2, timeout_s=5.0))
+    node = board.bind(Timeout(WaitForSteps("w", count=2), 5.0))
     assert board.tick(node, t=0.0) is Status.RUNNING
+    assert board.tick(node, t=5.0) is Status.RUNNING
     assert board.tick(node, t=5.5) is Status.FAILURE
+    assert node.feedback_message == "w: timed out after 5 s (step 0 of 2)"
+    node.stop(Status.INVALID)  # a new run of the wait starts its own clock
+    assert board.tick(node, t=6.0) is Status.RUNNING
+    board.set("counter/steps", 2)
+    assert board.tick(node, t=20.0) is Status.SUCCESS  # reached on the tick it would time out: reached
 
 
 def test_find_landing_edge_by_end_of_world(board):
-    node = board.bind(FindLandingEdge("edge", timeout_s=30.0))
+    node = board.bind(Timeout(FindLandingEdge("edge"), 30.0))
     assert board.tick(node, t=0.0, end_of_world=False) is Status.RUNNING
     assert board.tick(node, t=1.0, end_of_world=True) is Status.SUCCESS
     node.stop(Status.INVALID)
@@ -60,7 +75,7 @@ def test_find_landing_edge_by_end_of_world(board):
 
 
 def test_wait_for_level_needs_the_pitch_held(board):
-    node = board.bind(WaitForPitch("level", "level", hold_s=0.5))
+    node = board.bind(WaitForLevel("level", hold_s=0.5))
     assert board.tick(node, t=0.0, pitch_deg=30.0) is Status.RUNNING
     assert board.tick(node, t=0.1, pitch_deg=2.0) is Status.RUNNING
     assert board.tick(node, t=0.3, pitch_deg=9.0) is Status.RUNNING  # not yet settled: restarts
@@ -70,14 +85,14 @@ def test_wait_for_level_needs_the_pitch_held(board):
 
 def test_wait_for_on_flight_is_nose_down_by_most_of_beta(board):
     board.set("stair/pitch_deg", 30.0)
-    node = board.bind(WaitForPitch("on", "on_flight"))
+    node = board.bind(WaitForNoseDown("on"))
     assert board.tick(node, pitch_deg=-10.0) is Status.RUNNING
     assert board.tick(node, pitch_deg=-25.0) is Status.SUCCESS
 
 
 def test_over_the_apex_is_half_the_peak_pitch_so_a_short_flight_triggers_it_too(board):
     board.set("stair/pitch_deg", 33.0)  # beta; a 2-step flight only pitches the body to ~17
-    node = board.bind(WaitForPitch("apex", "over_apex", fraction=0.5))
+    node = board.bind(WaitForApex("apex", fraction=0.5))
     assert board.tick(node, t=0.0, pitch_deg=14.0) is Status.RUNNING  # still climbing
     assert board.tick(node, t=0.1, pitch_deg=17.0) is Status.RUNNING  # the peak
     assert board.tick(node, t=0.2, pitch_deg=10.0) is Status.RUNNING  # tipping, not yet half
@@ -89,7 +104,7 @@ def test_over_the_apex_is_half_the_peak_pitch_so_a_short_flight_triggers_it_too(
 
 def test_nose_rising_needs_the_stair_line_first_then_a_rise_off_its_lowest_pitch(board):
     board.set("stair/pitch_deg", 30.0)
-    node = board.bind(WaitForPitch("floor", "nose_rising", fraction=0.85, rise_deg=2.0))
+    node = board.bind(WaitForNoseRising("floor", fraction=0.85, rise_deg=2.0))
     assert board.tick(node, t=0.0, pitch_deg=-14.0) is Status.RUNNING  # tipping onto the flight
     assert board.tick(node, t=0.1, pitch_deg=-10.0) is Status.RUNNING  # a rise, but not on the line
     assert board.tick(node, t=0.2, pitch_deg=-30.2) is Status.RUNNING  # on the stair line
@@ -100,7 +115,7 @@ def test_nose_rising_needs_the_stair_line_first_then_a_rise_off_its_lowest_pitch
 
 
 def test_wait_for_pitch_fails_without_the_compass(board):
-    node = board.bind(WaitForPitch("level"))
+    node = board.bind(WaitForLevel("level"))
     assert board.tick(node, pitch_deg=None) is Status.RUNNING
     assert board.tick(node, pitch_deg=None, stale=("compass",)) is Status.FAILURE
 

@@ -11,14 +11,20 @@ from ipd.core.frames import ActuatorCommand
 from ipd.core.profile import ANDROS
 from ipd.core.stair_geometry import StairParams
 from ipd.trees.builders import Stage, ascend_tree, aux_actuator_tree, descend_tree
+from ipd.trees.decorators import Timeout
 from ipd.trees.runner import BehaviorRunner, walk
 
 SHORT = StairParams(7.0, 11.0, 3, 0.0)
 LONG = StairParams(7.0, 11.0, 12, 0.0)
 
 
+def bare(node):
+    """The node a ``Timeout`` bounds (the node itself if it has none)."""
+    return node.decorated if isinstance(node, Timeout) else node
+
+
 def names(node):
-    return [c.name for c in node.children]
+    return [bare(c).name for c in node.children]
 
 
 @pytest.mark.parametrize("build", [ascend_tree, descend_tree])
@@ -47,24 +53,23 @@ def test_ascend_protocol_stages_and_their_triggers():
     assert [n for n, _ in stages(p1)] == [1, 2, 3, 4, 5, 6]
     assert [n for n, _ in stages(p2)] == [1, 2, 3, 4, 5, 6, 7]
     s = {n: node for n, node in ((c.stage_number, c) for c in p2.children if isinstance(c, Stage))}
-    assert {c.track for c in s[1].children} == {"front", "rear"}
-    assert s[2].policy.children[0].count == 2  # after two steps
-    assert s[3].policy.children[0].from_end == 0  # until the last step
-    assert [c.target for c in s[3].children if hasattr(c, "track")] == ["parallel_with_stair_line"]
-    assert [c.target for c in s[4].children if hasattr(c, "track")] == ["down_to_catch"]
-    assert [c.target for c in s[5].children if hasattr(c, "track")] == ["parallel_to_ground"]
-    assert s[5].policy.children[-1].mode == "level"  # ends level on the landing, flipper there too
+    assert {bare(c).track for c in s[1].children} == {"front", "rear"}
+    assert bare(s[2].policy.children[0]).count == 2  # after two steps
+    assert bare(s[3].policy.children[0]).from_end == 0  # until the last step
+    flippers = {n: [bare(c).target for c in s[n].children if hasattr(bare(c), "track")] for n in (3, 4, 5)}
+    assert flippers == {3: ["parallel_with_stair_line"], 4: ["down_to_catch"], 5: ["parallel_to_ground"]}
+    assert type(bare(s[5].policy.children[-1])).__name__ == "WaitForLevel"  # level on the landing
 
 
 def test_descend_protocol_2_waits_for_the_third_to_last_step():
     arbiter = descend_tree(LONG).children[2].children[2]
     p2 = arbiter.children[1]
     s = {c.stage_number: c for c in p2.children if isinstance(c, Stage)}
-    assert type(s[1].policy.children[0]).__name__ == "FindLandingEdge"
+    assert type(bare(s[1].policy.children[0])).__name__ == "FindLandingEdge"
     until = s[4].policy.children[-1]  # the third to last step; if the count lags, the front tracks
-    assert until.children[0].from_end == 2  # meeting the floor, or at the latest the floor itself
-    assert [c.mode for c in until.children[1:]] == ["nose_rising", "level"]
-    assert {c.target for c in s[2].children} == {"down_to_catch", "rear_down_to_rotate"}
+    assert bare(until.children[0]).from_end == 2  # meeting the floor, or at the latest the floor itself
+    assert [type(bare(c)).__name__ for c in until.children[1:]] == ["WaitForNoseRising", "WaitForLevel"]
+    assert {bare(c).target for c in s[2].children} == {"down_to_catch", "rear_down_to_rotate"}
 
 
 @pytest.mark.parametrize("build", [ascend_tree, descend_tree])
@@ -142,7 +147,8 @@ def test_snapshot_lists_every_node_in_tree_order_with_parents():
     assert [r["id"] for r in rows] == list(range(len(rows)))
     by_name = {r["name"]: r for r in rows}
     assert by_name["Align platform"]["status"] == "RUNNING"
-    assert by_name["Align platform"]["parent"] == 0
+    assert by_name["Align platform within 60 s"]["parent"] == 0
+    assert by_name["Align platform"]["parent"] == by_name["Align platform within 60 s"]["id"]
     assert by_name["Align platform"]["error_deg"] == pytest.approx(-40.0)
     assert "max_skew_deg" in by_name["Skew alignment guard"]
     assert {"id", "name", "type", "parent", "status", "feedback"} <= set(rows[5])

@@ -76,7 +76,6 @@ class StairCounterTuning:
     # plateau of >= ``drop_steady_ticks`` steady samples (V flanks change <= ~1.4 in a sample).
     drop_in: float = 3.0
     drop_steady_ticks: int = 3
-    eow_pair_ticks: int = 10  # unused: the landing edge is now paired per sensor (docs/stair_counter.md)
 
 
 @dataclass(frozen=True, slots=True)

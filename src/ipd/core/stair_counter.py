@@ -290,10 +290,6 @@ class NosingDetector:
         if forget:
             self.level = self.swing = None
 
-    def turning_down_near(self, tick: int) -> bool:
-        """Rising with its maximum within a tick of ``tick`` and already below it: about to turn."""
-        return self._state == "rising" and abs(self.hi_tick - tick) <= 1 and self.y < self.hi
-
     def _turn_down(self, y: float) -> bool:
         hi, depth = self.hi, self.hi - self.base
         self.peak, self.peak_tick = hi, self.hi_tick
@@ -341,7 +337,10 @@ class StairCounter:
     """
 
     def __init__(
-        self, tuning: StairCounterTuning | None = None, calibration: GP2D12Calibration | None = None
+        self,
+        tuning: StairCounterTuning | None = None,
+        calibration: GP2D12Calibration | None = None,
+        downhill: int | None = None,
     ) -> None:
         self.tuning = tuning or StairCounterTuning()
         t = self.tuning
@@ -364,8 +363,8 @@ class StairCounter:
         self.tick = 0
         self.moving_ticks = 0  # ticks the robot has been commanded to move (the drive hint)
         # Rule 8: +1 if moving forward is going down the stairs (a descent), -1 if backward is
-        # (an ascent), None if unknown (a logged trace); set by ``Perception.reset``.
-        self.downhill: int | None = None
+        # (an ascent), None if unknown (a logged trace); given here or set by ``Perception.reset``.
+        self.downhill: int | None = downhill
         self._uphill_ticks = 0  # ticks since the drive was last commanded uphill (with the hint)
         self.rejected = 0  # nosings taken for reversals (diagnostics)
         self._other_at_peak = {"front": 0.0, "rear": 0.0}  # the other sensor's count at my peak
@@ -396,12 +395,6 @@ class StairCounter:
         self._touch = None
         self._confirmed_tick = -(10**9)
         self._pitch = []
-
-    def credit(self, delta: int) -> None:
-        """Count a step found by other means as if both sensors had crossed it."""
-        self.count += delta
-        self.pending = None
-        self._rear_first = None
 
     def edge(self, sensor: str) -> int:
         """``sensor`` has crossed the landing edge (end of world, thesis 2.3.1): a nosing for the
