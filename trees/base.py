@@ -35,6 +35,8 @@ STAIR_PITCH = "stair/pitch_deg"
 STAIR_CRITICAL = "stair/critical_length_in"
 STAIR_PROTOCOL = "stair/protocol"
 COUNTER_STEPS = "counter/steps"
+EVIDENCE = "evidence/climb"
+"""The ``ClimbEvidence`` the evidence guard keeps (travel, pitch extremes, the count's history)."""
 SKEW_ERROR = "guard/skew_error_deg"
 SKEW_MAX = "guard/max_skew_deg"
 
@@ -46,6 +48,10 @@ CMD_REAR = "cmd/rear_track_pct"
 CMD_STOP = "cmd/stop"
 COMMAND_KEYS = (CMD_DRIVE, CMD_TURN, CMD_SKEW_TURN, CMD_FRONT, CMD_REAR, CMD_STOP)
 TRACK_KEYS = {"front": CMD_FRONT, "rear": CMD_REAR}
+
+LEVEL_DEG = 4.0
+"""|pitch| within this is level (the body on the floor or a landing): the thesis's +-4 deg alignment
+band, 20 sd of the TCM2 tilt noise, far under a flight's 30-40 deg."""
 
 # Names of the devices in Percepts.stale (ipd.core.perception).
 COMPASS = "compass"

@@ -27,8 +27,13 @@ from ipd.core.profile import ANDROS, PlatformProfile
 from ipd.core.stair_geometry import StairParams
 from ipd.trees.actions import AlignPlatform, ComputeStairGeometry, Drive, MoveFlipper, StopRobot
 from ipd.trees.conditions import (
+    APPROACH_MAX_IN,
+    BodyOnStairLine,
+    EvidenceAgrees,
     FindLandingEdge,
+    FlightAhead,
     IsProtocol,
+    LandingEdgeAhead,
     WaitForApex,
     WaitForLevel,
     WaitForNoseDown,
@@ -36,7 +41,7 @@ from ipd.trees.conditions import (
     WaitForSteps,
 )
 from ipd.trees.decorators import Timeout
-from ipd.trees.guards import SkewAlignmentGuard, StairCounterGuard
+from ipd.trees.guards import EvidenceGuard, SkewAlignmentGuard, StairCounterGuard
 
 ASCEND_PCT = 40.0
 """Drive speed on the flight, percent of propulsive linear X (engineering choice: 3.2 in/s)."""
@@ -69,8 +74,22 @@ table slows the turn near the heading, so this bounds a stalled turn or a compas
 FLIPPER_TIMEOUT_S = 20.0
 """A flipper move: its whole mechanical range (-65..85 deg, thesis 2.1) at 20 deg/s is 7.5 s; the
 fuzzy sets slow the last degrees, so this bounds a jammed flipper or a silent track sensor."""
-WAIT_TIMEOUT_S = 180.0
-"""A wait for a place on the flight (a count, the landing edge, a pitch band)."""
+TIME_MARGIN = 2.0
+"""A wait on the flight times out after twice the time the whole way takes at its stage's speed:
+room for a back slide and its re-climb, the skew guard's corrections and the halts of the flippers."""
+
+
+def flight_wait_s(params: StairParams, pct: float, profile: PlatformProfile = ANDROS) -> float:
+    """The timeout of a wait on the flight: ``TIME_MARGIN`` x the time to drive, at ``pct`` of the
+    profile's top speed, the whole way a behaviour can take: the approach (``APPROACH_MAX_IN``), the
+    flight (L along the stair line), the chassis and a flipper past its end, and the clear drive. It
+    grows with the flight: a 2-step flight at 20 % gets 4 minutes, 200 steps at 40 % 29 minutes."""
+    way = (
+        APPROACH_MAX_IN + params.length_in + profile.chassis_length_in + profile.flipper_length_in + CLEAR_IN
+    )
+    return TIME_MARGIN * way / (pct / 100.0 * profile.max_speed_in_s)
+
+
 CLEAR_IN = 40.0
 """Drive this far past the level point: half the chassis plus a flipper plus 4 in, so the whole body,
 flipper tips included, is off the flight (on the landing or the floor)."""
@@ -104,35 +123,59 @@ def _flip(tag: str, track: str, pose: str, profile: PlatformProfile, controller:
     return _timed(MoveFlipper(name, track, pose, profile, controller), FLIPPER_TIMEOUT_S)
 
 
-def ascend_protocol_1(profile: PlatformProfile = ANDROS, controller: str = "predictive") -> Behaviour:
+def ascend_protocol_1(
+    params: StairParams, profile: PlatformProfile = ANDROS, controller: str = "predictive"
+) -> Behaviour:
     """Ascend protocol 1 (thesis 3.2.4): front tracks to beta; drive up past the last step onto the
-    landing (with the catch over the apex of ``_over_the_apex``)."""
+    landing (with the catch over the apex of ``_over_the_apex``); failing early if no flight rises
+    ahead (``FlightAhead``), and at the end only if the evidence disagrees (``EvidenceAgrees``)."""
     t = "A1"
     front_beta = _flip(t, "front", "aligned_with_beta", profile, controller)
+    up = [_last_step(t, params, profile)]
     return py_trees.composites.Sequence(
         "Ascend protocol 1",
         memory=True,
         children=[
             IsProtocol(f"{t} protocol 1?", 1, profile),
             Stage(1, f"{t}.1 front tracks aligned with beta", [front_beta]),
-            _drive_until(t, 2, "drive up to the last step", ASCEND_PCT, profile, [_last_step(t, profile)]),
-            *_over_the_apex(t, 3, profile, controller),
+            _drive_until(
+                t, 2, "drive up to the last step", ASCEND_PCT, profile, up, [_flight_ahead(t, profile)]
+            ),
+            *_over_the_apex(t, 3, params, profile, controller),
             _clear(t, 5, "clear of the edge", ASCEND_PCT, profile),
             Stage(6, f"{t}.6 stop", [StopRobot(f"{t} stop", profile)]),
+            EvidenceAgrees(f"{t} evidence agrees", 1, params, profile),
         ],
     )
 
 
-def ascend_protocol_2(profile: PlatformProfile = ANDROS, controller: str = "predictive") -> Behaviour:
+def ascend_protocol_2(
+    params: StairParams, profile: PlatformProfile = ANDROS, controller: str = "predictive"
+) -> Behaviour:
     """Ascend protocol 2 (thesis 3.2.5): front tracks to beta and rear parallel to the ground; drive up;
-    after 2 steps front tracks parallel with the stair line; at the last step front tracks down to catch
-    the robot over the apex."""
+    after 2 steps, once the body lies on the stair line (``BodyOnStairLine``: pitch and travel, not the
+    count alone, which comes while the body still pitches up), front tracks parallel with the stair
+    line; at the last step front tracks down to catch the robot over the apex."""
     t = "A2"
     prepare = [
         _flip(t, "front", "aligned_with_beta", profile, controller),
         _flip(t, "rear", "parallel_to_ground", profile, controller),
     ]
-    two_steps = _timed(WaitForSteps(f"{t} two steps", count=2, profile=profile), WAIT_TIMEOUT_S)
+    wait = flight_wait_s(params, ASCEND_PCT, profile)
+    two_steps = py_trees.composites.Sequence(
+        f"{t}.2 until",
+        True,
+        [
+            _timed(WaitForSteps(f"{t} two steps", count=2, profile=profile), wait),
+            _any(
+                f"{t}.2 on the stair line",
+                [
+                    _timed(BodyOnStairLine(f"{t} body on the stair line", profile), wait),
+                    _last_step(f"{t}.2", params, profile),
+                ],
+            ),
+        ],
+    )
     in_line = [_flip(t, "front", "parallel_with_stair_line", profile, controller)]
     return py_trees.composites.Sequence(
         "Ascend protocol 2",
@@ -140,24 +183,29 @@ def ascend_protocol_2(profile: PlatformProfile = ANDROS, controller: str = "pred
         children=[
             IsProtocol(f"{t} protocol 2?", 2, profile),
             Stage(1, f"{t}.1 front tracks to beta, rear parallel to the ground", prepare),
-            _drive_until(t, 2, "drive up two steps", ASCEND_PCT, profile, [two_steps]),
+            _drive_until(
+                t, 2, "drive up two steps", ASCEND_PCT, profile, [two_steps], [_flight_ahead(t, profile)]
+            ),
             _drive_until(
                 t,
                 3,
                 "front tracks parallel with the stair line",
                 ASCEND_PCT,
                 profile,
-                [_last_step(t, profile)],
+                [_last_step(t, params, profile)],
                 in_line,
             ),
-            *_over_the_apex(t, 4, profile, controller),
+            *_over_the_apex(t, 4, params, profile, controller),
             _clear(t, 6, "clear of the edge", ASCEND_PCT, profile),
             Stage(7, f"{t}.7 stop", [StopRobot(f"{t} stop", profile)]),
+            EvidenceAgrees(f"{t} evidence agrees", 1, params, profile),
         ],
     )
 
 
-def descend_protocol_1(profile: PlatformProfile = ANDROS, controller: str = "predictive") -> Behaviour:
+def descend_protocol_1(
+    params: StairParams, profile: PlatformProfile = ANDROS, controller: str = "predictive"
+) -> Behaviour:
     """Descend protocol 1 (thesis 3.2.6): drive to the edge; front tracks down to catch; drive over the
     edge with the front tracks parallel to the ground; on the floor, drive away.
 
@@ -181,25 +229,30 @@ def descend_protocol_1(profile: PlatformProfile = ANDROS, controller: str = "pre
         memory=True,
         children=[
             IsProtocol(f"{t} protocol 1?", 1, profile),
-            _drive_until(t, 1, "drive to the edge", EDGE_PCT, profile, [_edge(t, profile)]),
+            _drive_until(t, 1, "drive to the edge", EDGE_PCT, profile, [_edge(t, params, profile)],
+                         [_edge_ahead(t, profile)]),
             Stage(2, f"{t}.2 front tracks down to catch, rear tracks down to rotate", catch),
             Stage(3, f"{t}.3 drive over the edge", [over], until=over),
             _drive_until(
                 t, 4, "front tracks parallel to the ground, onto the floor", DESCEND_PCT, profile,
-                [_level(t, "floor", profile)], level, finish_actions=True,
+                [_level(t, "floor", params, DESCEND_PCT, profile)], level, finish_actions=True,
             ),
             _clear(t, 5, "drive away", DESCEND_PCT, profile),
             Stage(6, f"{t}.6 stop", [StopRobot(f"{t} stop", profile)]),
+            EvidenceAgrees(f"{t} evidence agrees", -1, params, profile),
         ],
     )  # fmt: skip
 
 
-def descend_protocol_2(profile: PlatformProfile = ANDROS, controller: str = "predictive") -> Behaviour:
+def descend_protocol_2(
+    params: StairParams, profile: PlatformProfile = ANDROS, controller: str = "predictive"
+) -> Behaviour:
     """Descend protocol 2 (thesis 3.2.7): drive to the edge (end of world); front tracks down to catch
     and rear tracks down to rotate onto the stair plane; forward until the main tracks are on the
     stairs; rear tracks horizontal; down to the third to last step; front tracks parallel to the
     ground; drive off and away."""
     t = "D2"
+    wait = flight_wait_s(params, DESCEND_PCT, profile)
     catch = [
         _flip(t, "front", "down_to_catch", profile, controller),
         _flip(t, "rear", "rear_down_to_rotate", profile, controller),
@@ -208,7 +261,7 @@ def descend_protocol_2(profile: PlatformProfile = ANDROS, controller: str = "pre
     on_flight = _any(
         f"{t}.3 until",
         [
-            _timed(WaitForNoseDown(f"{t} on the flight", profile), WAIT_TIMEOUT_S),
+            _timed(WaitForNoseDown(f"{t} on the flight", profile), wait),
             Drive(
                 f"{t}.3 drive",
                 DESCEND_PCT,
@@ -223,14 +276,14 @@ def descend_protocol_2(profile: PlatformProfile = ANDROS, controller: str = "pre
     third_to_last = _any(
         f"{t}.4 until",
         [
-            _timed(WaitForSteps(f"{t} third to last step", from_end=2, profile=profile), WAIT_TIMEOUT_S),
+            _timed(WaitForSteps(f"{t} third to last step", from_end=2, profile=profile), wait),
             _timed(
                 WaitForNoseRising(
                     f"{t} front tracks meet the floor", profile, ON_LINE_FRACTION, FLOOR_RISE_DEG
                 ),
-                WAIT_TIMEOUT_S,
+                wait,
             ),
-            _level(t, "floor early", profile),
+            _level(t, "floor early", params, DESCEND_PCT, profile),
         ],
     )
     on_the_flight = [
@@ -246,7 +299,8 @@ def descend_protocol_2(profile: PlatformProfile = ANDROS, controller: str = "pre
         memory=True,
         children=[
             IsProtocol(f"{t} protocol 2?", 2, profile),
-            _drive_until(t, 1, "drive to the edge", EDGE_PCT, profile, [_edge(t, profile)]),
+            _drive_until(t, 1, "drive to the edge", EDGE_PCT, profile, [_edge(t, params, profile)],
+                         [_edge_ahead(t, profile)]),
             Stage(2, f"{t}.2 front tracks down to catch, rear tracks down to rotate", catch),
             Stage(3, f"{t}.3 forward until the main tracks are on the stairs", [on_flight], until=on_flight),
             _drive_until(
@@ -255,10 +309,11 @@ def descend_protocol_2(profile: PlatformProfile = ANDROS, controller: str = "pre
             ),
             _drive_until(
                 t, 5, "front tracks parallel to the ground, onto the floor", DESCEND_PCT, profile,
-                [_level(t, "floor", profile)], front_level, finish_actions=True,
+                [_level(t, "floor", params, DESCEND_PCT, profile)], front_level, finish_actions=True,
             ),
             _clear(t, 6, "drive off and away", DESCEND_PCT, profile),
             Stage(7, f"{t}.7 stop", [StopRobot(f"{t} stop", profile)]),
+            EvidenceAgrees(f"{t} evidence agrees", -1, params, profile),
         ],
     )  # fmt: skip
 
@@ -268,16 +323,25 @@ def _any(name: str, children: list[Behaviour]) -> py_trees.composites.Parallel:
     return py_trees.composites.Parallel(name, ParallelPolicy.SuccessOnOne(), children)
 
 
-def _edge(tag: str, profile: PlatformProfile) -> Timeout:
-    return _timed(FindLandingEdge(f"{tag} end of world", profile), WAIT_TIMEOUT_S)
+def _edge(tag: str, params: StairParams, profile: PlatformProfile) -> Timeout:
+    return _timed(FindLandingEdge(f"{tag} end of world", profile), flight_wait_s(params, EDGE_PCT, profile))
 
 
-def _last_step(tag: str, profile: PlatformProfile) -> Timeout:
-    return _timed(WaitForSteps(f"{tag} last step", from_end=0, profile=profile), WAIT_TIMEOUT_S)
+def _edge_ahead(tag: str, profile: PlatformProfile) -> LandingEdgeAhead:
+    return LandingEdgeAhead(f"{tag} landing edge ahead", profile)
 
 
-def _level(tag: str, where: str, profile: PlatformProfile) -> Timeout:
-    return _timed(WaitForLevel(f"{tag} level on the {where}", profile), WAIT_TIMEOUT_S)
+def _flight_ahead(tag: str, profile: PlatformProfile) -> FlightAhead:
+    return FlightAhead(f"{tag} flight ahead", profile)
+
+
+def _last_step(tag: str, params: StairParams, profile: PlatformProfile) -> Timeout:
+    wait = flight_wait_s(params, ASCEND_PCT, profile)
+    return _timed(WaitForSteps(f"{tag} last step", from_end=0, profile=profile), wait)
+
+
+def _level(tag: str, where: str, params: StairParams, pct: float, profile: PlatformProfile) -> Timeout:
+    return _timed(WaitForLevel(f"{tag} level on the {where}", profile), flight_wait_s(params, pct, profile))
 
 
 def _clear(tag: str, number: int, what: str, pct: float, profile: PlatformProfile) -> Stage:
@@ -286,11 +350,15 @@ def _clear(tag: str, number: int, what: str, pct: float, profile: PlatformProfil
     )
 
 
-def _over_the_apex(tag: str, number: int, profile: PlatformProfile, controller: str) -> list[Behaviour]:
+def _over_the_apex(
+    tag: str, number: int, params: StairParams, profile: PlatformProfile, controller: str
+) -> list[Behaviour]:
     """Front tracks down to catch the robot as it passes the apex (thesis 3.2.5, fig. 3-7c), then,
     beyond the thesis, front tracks back parallel to the ground once the body tips onto the landing,
     so that it does not stand propped on its flipper tips."""
-    over = _timed(WaitForApex(f"{tag} over the apex", profile, fraction=0.5), WAIT_TIMEOUT_S)
+    over = _timed(
+        WaitForApex(f"{tag} over the apex", profile, fraction=0.5), flight_wait_s(params, CATCH_PCT, profile)
+    )
     catch = [_flip(tag, "front", "down_to_catch", profile, controller)]
     flat = [_flip(tag, "front", "parallel_to_ground", profile, controller)]
     return [
@@ -298,7 +366,7 @@ def _over_the_apex(tag: str, number: int, profile: PlatformProfile, controller: 
                      [over], catch),
         _drive_until(
             tag, number + 1, "front tracks parallel to the ground on the landing", ASCEND_PCT, profile,
-            [_level(tag, "landing", profile)], flat, finish_actions=True,
+            [_level(tag, "landing", params, ASCEND_PCT, profile)], flat, finish_actions=True,
         ),
     ]  # fmt: skip
 
@@ -343,6 +411,7 @@ def stair_task(protocols: list[Behaviour], profile: PlatformProfile) -> py_trees
         [
             SkewAlignmentGuard("Skew alignment guard", profile),
             StairCounterGuard("Stair counter guard", profile),
+            EvidenceGuard("Evidence guard", profile),
             arbiter,
         ],
     )
@@ -353,7 +422,10 @@ def ascend_tree(
 ) -> Behaviour:
     """Set Behavior 1: stair ascent (thesis 3.2.2-3.2.5)."""
     _check(controller)
-    protocols = [ascend_protocol_1(profile, controller), ascend_protocol_2(profile, controller)]
+    protocols = [
+        ascend_protocol_1(params, profile, controller),
+        ascend_protocol_2(params, profile, controller),
+    ]
     return py_trees.composites.Sequence(
         "Set Behavior 1: ascend",
         memory=True,
@@ -366,7 +438,10 @@ def descend_tree(
 ) -> Behaviour:
     """Set Behavior 2: stair descent (thesis 3.2.2, 3.2.3, 3.2.6, 3.2.7)."""
     _check(controller)
-    protocols = [descend_protocol_1(profile, controller), descend_protocol_2(profile, controller)]
+    protocols = [
+        descend_protocol_1(params, profile, controller),
+        descend_protocol_2(params, profile, controller),
+    ]
     return py_trees.composites.Sequence(
         "Set Behavior 2: descend",
         memory=True,

@@ -6,14 +6,19 @@ around each wait (``ipd.trees.decorators``) makes one FAILURE when the robot has
 
 from __future__ import annotations
 
+import math
 import typing
 
 from py_trees.common import Status
 
 from ipd.core.profile import ANDROS, PlatformProfile
+from ipd.core.stair_geometry import StairParams
 from ipd.trees.base import (
+    CMD_STOP,
     COMPASS,
     COUNTER_STEPS,
+    EVIDENCE,
+    LEVEL_DEG,
     PERCEPTS,
     STAIR_PITCH,
     STAIR_PROTOCOL,
@@ -107,6 +112,16 @@ class FindLandingEdge(_Wait):
         return bool(p.end_of_world)
 
 
+SATURATION_MARGIN_DEG = 1.0
+"""A reading within this of the inclinometer's limit is at the limit (5 sd of the TCM2 tilt noise)."""
+
+
+def pitch_cap_deg(profile: PlatformProfile, deg: float) -> float:
+    """A pitch threshold the inclinometer can read: ``deg`` (>= 0), capped just under its range
+    (``profile.inclinometer_range_deg``: the TCM2-20 saturates at 20 deg, a flight is 30-40)."""
+    return min(deg, profile.inclinometer_range_deg - SATURATION_MARGIN_DEG)
+
+
 class _PitchWait(_Wait):
     """A wait on the chassis pitch (compass tilt, thesis 2.3.3): a band that marks a place on the
     flight. Fails if the compass is silent; a pitch not yet known is not reached."""
@@ -166,7 +181,7 @@ class WaitForNoseDown(_PitchWait):
         self.fraction = fraction
 
     def pitch_reached(self, t: float, pitch: float) -> bool:
-        return pitch <= -self.fraction * self.read(STAIR_PITCH, 0.0)
+        return pitch <= -pitch_cap_deg(self.profile, self.fraction * self.read(STAIR_PITCH, 0.0))
 
 
 class WaitForApex(_PitchWait):
@@ -198,7 +213,8 @@ class WaitForNoseRising(_PitchWait):
     """Descending: once the body has pitched nose down by ``fraction`` x beta (on the stair line),
     the pitch has risen ``rise_deg`` above the lowest seen since: something ahead (the floor, under
     front tracks in line with the stair line) is lifting the nose, and the IR beams with it, off the
-    stair line."""
+    stair line. With the body steeper than the inclinometer's range the trough is the limit and the
+    rise shows only once the true pitch is back inside it (the other waits of the stage still end it)."""
 
     def __init__(
         self, name: str, profile: PlatformProfile = ANDROS, fraction: float = 0.7, rise_deg: float = 2.0
@@ -213,8 +229,178 @@ class WaitForNoseRising(_PitchWait):
 
     def pitch_reached(self, t: float, pitch: float) -> bool:
         self.trough_deg = pitch if self.trough_deg is None else min(self.trough_deg, pitch)
-        on_line = self.trough_deg <= -self.fraction * self.read(STAIR_PITCH, 0.0)
+        on_line = self.trough_deg <= -pitch_cap_deg(self.profile, self.fraction * self.read(STAIR_PITCH, 0.0))
         return on_line and pitch >= self.trough_deg + self.rise_deg
 
     def extras(self) -> dict:
         return {"trough_deg": self.trough_deg}
+
+
+class BodyOnStairLine(_PitchWait):
+    """Ascending: the body lies on the stair line, by two signals that the lag and the inclinometer's
+    range cannot fool together: the pitch reads at least ``fraction`` x beta (capped to what the
+    inclinometer can read) and, dead-reckoned since the first step was counted, the rear axle has
+    reached nosing 1 (the front beam, ``ir_front_x_in`` ahead of the centre, saw that nosing
+    ``ir_front_x_in + chassis_length_in / 2`` of travel ago). Before both, the body is still
+    pitching up and front tracks brought in line with the deck would meet the next riser."""
+
+    READS = (PERCEPTS, STAIR_PITCH, EVIDENCE)
+
+    def __init__(self, name: str, profile: PlatformProfile = ANDROS, fraction: float = 0.85) -> None:
+        super().__init__(name, profile)
+        self.fraction = fraction
+
+    def pitch_reached(self, t: float, pitch: float) -> bool:
+        e = self.read(EVIDENCE)
+        since = None if e is None else e.travel_since_first_step()
+        reach = self.profile.ir_front_x_in + self.profile.chassis_length_in / 2
+        tilted = pitch >= pitch_cap_deg(self.profile, self.fraction * self.read(STAIR_PITCH, 0.0))
+        return tilted and since is not None and since >= reach
+
+
+APPROACH_MAX_IN = 60.0
+"""How far the front axle may be from riser 1 (ascend) or the landing edge (descend) when Set
+Behavior is given: the thesis's critical length, 1.5 x the 40 in robot length (3.2.3). Beyond it the
+robot is in the wrong place, and ``FlightAhead``/``LandingEdgeAhead`` fail."""
+
+
+class FlightAhead(IPDBehaviour):
+    """Ascending, before the flight: SUCCESS once a flight is seen (the pitch has risen out of the
+    level band, or a step is counted); FAILURE with the reason if, instead, the ground falls away
+    ahead (the front beam reads the floor farther than the end-of-world jump beyond where a body
+    within the level band can hold it, or the nose pitches down:
+    the robot faces down a flight from its top) or ``APPROACH_MAX_IN`` plus the front flipper's reach
+    have been dead-reckoned with no rise (no flight ahead). Either failure comes before the body is
+    on any flight: at the top, the beam sees the edge ``chassis_length_in / 2 - ir_front_x_in`` behind
+    the front axle, long before the centre of mass passes it."""
+
+    READS = (PERCEPTS, EVIDENCE)
+
+    def update(self) -> Status:
+        p, e = self.percepts, self.read(EVIDENCE)
+        if p is None or e is None:
+            return Status.RUNNING
+        bound = APPROACH_MAX_IN + self.profile.flipper_length_in
+        # the floor as the front beam reads it while the body is still within the level band (the
+        # nose may already ride up nosing 1 on the flipper tips), plus the end-of-world jump
+        lever = self.profile.ir_front_x_in + self.profile.chassis_length_in / 2
+        drop = (
+            self.profile.ir_height_in
+            + lever * math.sin(math.radians(LEVEL_DEG))
+            + self.profile.stair_counter.eow_jump_in
+        )
+        if p.step_count >= 1 or (p.pitch_deg is not None and p.pitch_deg > LEVEL_DEG):
+            self.feedback_message = f"flight ahead after {e.travel_in:.0f} in"
+            return Status.SUCCESS
+        if (p.ir_front_in is not None and p.ir_front_in > drop) or (
+            p.pitch_deg is not None and p.pitch_deg < -LEVEL_DEG
+        ):
+            return self.fail(
+                f"wrong place: the ground falls away ahead after {e.travel_in:.0f} in (not a foot)"
+            )
+        if e.travel_in > bound:
+            return self.fail(f"wrong place: no flight rises ahead within {bound:.0f} in")
+        self.feedback_message = f"looking for the flight: {e.travel_in:.0f} of {bound:.0f} in"
+        return Status.RUNNING
+
+
+class LandingEdgeAhead(IPDBehaviour):
+    """Descending, before the edge: SUCCESS on end of world; FAILURE with the reason if the nose
+    pitches up out of the level band (the tracks are climbing: the robot faces up a flight from its
+    foot) or the front beam has dead-reckoned ``APPROACH_MAX_IN`` plus its lag behind the front axle
+    (``chassis_length_in / 2 - ir_front_x_in``) with no edge (no landing edge ahead): the robot stops
+    with its centre of mass on the landing."""
+
+    READS = (PERCEPTS, EVIDENCE)
+
+    def update(self) -> Status:
+        p, e = self.percepts, self.read(EVIDENCE)
+        if p is None or e is None:
+            return Status.RUNNING
+        bound = APPROACH_MAX_IN + self.profile.chassis_length_in / 2 - self.profile.ir_front_x_in
+        if p.end_of_world:
+            self.feedback_message = f"landing edge after {e.travel_in:.0f} in"
+            return Status.SUCCESS
+        if p.pitch_deg is not None and p.pitch_deg > LEVEL_DEG:
+            return self.fail(
+                f"wrong place: the ground rises ahead after {e.travel_in:.0f} in (not a landing)"
+            )
+        if e.travel_in > bound:
+            return self.fail(f"wrong place: no landing edge within {bound:.0f} in")
+        self.feedback_message = f"looking for the edge: {e.travel_in:.0f} of {bound:.0f} in"
+        return Status.RUNNING
+
+
+TRAVEL_TOLERANCE_STEPS = 0.5
+"""The travel between the first and the last step counted must be within half a step length of
+(N - 1) step lengths: a miscounted step is a whole step length off, so half a step tells the two
+apart. After a slide back (the count went down) only the lower bound holds: the tracks turned while
+the robot slid, so commanded travel exceeds the way made good by an unknown amount."""
+PEAK_FRACTION = 0.5
+"""The pitch must have reached half the pitch the flight gives the body (capped to the
+inclinometer's range): a 2-step flight tops out at 14-17 deg, a long one at beta."""
+
+
+def expected_body_pitch_deg(steps: int, rise_in: float, pitch_deg: float, profile: PlatformProfile) -> float:
+    """The largest pitch the flight gives the body: beta once the chassis lies on the stair line;
+    on a flight that rises less than the chassis is long, asin(total rise / chassis length)."""
+    total_rise = steps * rise_in
+    spanned = math.degrees(math.asin(min(1.0, total_rise / profile.chassis_length_in)))
+    return min(pitch_deg, spanned)
+
+
+class EvidenceAgrees(IPDBehaviour):
+    """The last node of a protocol: SUCCESS only if every piece of evidence agrees that the flight
+    was climbed (``direction`` +1) or descended (-1): the count is N; the pitch went to the flight's
+    (``PEAK_FRACTION`` of ``expected_body_pitch_deg``, capped to the inclinometer's range) and came
+    back (level, ``LEVEL_DEG``); the travel between the first and the N-th step matches (N - 1) step
+    lengths (``TRAVEL_TOLERANCE_STEPS``). Otherwise FAILURE naming what disagreed, with a stop."""
+
+    READS = (PERCEPTS, EVIDENCE, COUNTER_STEPS, STAIR_STEPS, STAIR_PITCH)
+    WRITES = (CMD_STOP,)
+
+    def __init__(
+        self, name: str, direction: int, params: StairParams, profile: PlatformProfile = ANDROS
+    ) -> None:
+        super().__init__(name, profile)
+        self.direction = direction
+        self.params = params
+        self.step_length_in: float | None = None
+        self.travel_between_in: float | None = None
+
+    def update(self) -> Status:
+        p, e = self.percepts, self.read(EVIDENCE)
+        steps, beta = self.read(STAIR_STEPS), self.read(STAIR_PITCH)
+        if p is None or e is None or steps is None or beta is None:
+            return self._refuse("no evidence recorded")
+        counted = self.read(COUNTER_STEPS, 0)
+        if counted != steps:
+            return self._refuse(f"count {counted} is not the flight's {steps} steps")
+        body = expected_body_pitch_deg(steps, self.params.rise_in, beta, self.profile)
+        want = pitch_cap_deg(self.profile, PEAK_FRACTION * body)
+        seen = e.max_pitch_deg if self.direction > 0 else e.min_pitch_deg
+        if seen is None or self.direction * seen < want:
+            return self._refuse(
+                f"the pitch never reached the flight's: {seen} deg, wanted {self.direction * want:+.1f}"
+            )
+        if p.pitch_deg is None or abs(p.pitch_deg) > LEVEL_DEG:
+            return self._refuse(f"the body is not level at the end: pitch {p.pitch_deg} deg")
+        self.step_length_in = self.params.step_length_in
+        if steps > 1 and e.travel_at_first_step is not None and e.travel_at_max_steps is not None:
+            between = e.travel_at_max_steps - e.travel_at_first_step
+            self.travel_between_in = between
+            expected, tol = (steps - 1) * self.step_length_in, TRAVEL_TOLERANCE_STEPS * self.step_length_in
+            if between < expected - tol or (e.steps_taken_off == 0 and between > expected + tol):
+                why = (
+                    f"travel {between:.0f} in from step 1 to step {steps}, not {expected:.0f} +- {tol:.0f} in"
+                )
+                return self._refuse(why)
+        self.feedback_message = f"evidence agrees: {steps} steps, peak {seen:+.1f} deg, level"
+        return Status.SUCCESS
+
+    def _refuse(self, why: str) -> Status:
+        self.write(CMD_STOP, True)
+        return self.fail(f"evidence disagrees: {why}")
+
+    def extras(self) -> dict:
+        return {"travel_between_in": self.travel_between_in, "step_length_in": self.step_length_in}

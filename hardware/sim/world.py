@@ -465,10 +465,12 @@ class SimulatedRobot:
                     sd = noise.compass_sd_level_deg
                 h = self._heading + (sd and sd * rng.gauss())
                 h = (round(h * 10.0) / 10.0) % 360.0
-                tilt = noise.tilt_sd_deg
+                tilt, limit = noise.tilt_sd_deg, p.inclinometer_range_deg
+                # the inclinometer's range (profile): a steeper pitch reads as the limit
+                pitch_read = min(limit, max(-limit, pitch + (tilt and tilt * rng.gauss())))
                 self._compass_vals = (
                     h,
-                    round((pitch + (tilt and tilt * rng.gauss())) * 10.0) / 10.0,
+                    round(pitch_read * 10.0) / 10.0,
                     round((tilt and tilt * rng.gauss()) * 10.0) / 10.0,
                 )
                 last["compass"] = t

@@ -180,6 +180,11 @@ class PlatformProfile:
     counter: str = "rules"
     flipper_poses: FlipperPoses = field(default_factory=FlipperPoses)  # thesis 3.2.4-3.2.7
     heading_median_window: int = 3  # thesis 2.3.3: 3 cycles, 0.15 s
+    # The TCM2-20's biaxial electrolytic inclinometer (thesis 2.3.3) reads pitch and roll within
+    # +-20 deg (the "-20" of the part number; the TCM2-50 reads +-50); beyond it the reading stays at
+    # the limit (the device flags "inclinometer out of range"). A flight is 30-40 deg, so every pitch
+    # trigger of the trees is capped by this (``ipd.trees.conditions.pitch_cap_deg``).
+    inclinometer_range_deg: float = 20.0
     # Tolerances (thesis 3.2.4, 3.2.5, 4.2, 4.3).
     track_tolerance_deg: float = 1.0
     heading_tolerance_deg: float = 4.0
