@@ -30,7 +30,6 @@ from ipd.trees.conditions import (
     APPROACH_MAX_IN,
     BodyOnStairLine,
     EvidenceAgrees,
-    FindLandingEdge,
     FlightAhead,
     IsProtocol,
     LandingEdgeAhead,
@@ -229,8 +228,7 @@ def descend_protocol_1(
         memory=True,
         children=[
             IsProtocol(f"{t} protocol 1?", 1, profile),
-            _drive_until(t, 1, "drive to the edge", EDGE_PCT, profile, [_edge(t, params, profile)],
-                         [_edge_ahead(t, profile)]),
+            _drive_until(t, 1, "drive to the edge", EDGE_PCT, profile, [_edge(t, params, profile)]),
             Stage(2, f"{t}.2 front tracks down to catch, rear tracks down to rotate", catch),
             Stage(3, f"{t}.3 drive over the edge", [over], until=over),
             _drive_until(
@@ -299,8 +297,7 @@ def descend_protocol_2(
         memory=True,
         children=[
             IsProtocol(f"{t} protocol 2?", 2, profile),
-            _drive_until(t, 1, "drive to the edge", EDGE_PCT, profile, [_edge(t, params, profile)],
-                         [_edge_ahead(t, profile)]),
+            _drive_until(t, 1, "drive to the edge", EDGE_PCT, profile, [_edge(t, params, profile)]),
             Stage(2, f"{t}.2 front tracks down to catch, rear tracks down to rotate", catch),
             Stage(3, f"{t}.3 forward until the main tracks are on the stairs", [on_flight], until=on_flight),
             _drive_until(
@@ -324,11 +321,8 @@ def _any(name: str, children: list[Behaviour]) -> py_trees.composites.Parallel:
 
 
 def _edge(tag: str, params: StairParams, profile: PlatformProfile) -> Timeout:
-    return _timed(FindLandingEdge(f"{tag} end of world", profile), flight_wait_s(params, EDGE_PCT, profile))
-
-
-def _edge_ahead(tag: str, profile: PlatformProfile) -> LandingEdgeAhead:
-    return LandingEdgeAhead(f"{tag} landing edge ahead", profile)
+    edge = LandingEdgeAhead(f"{tag} end of world", profile)
+    return _timed(edge, flight_wait_s(params, EDGE_PCT, profile))
 
 
 def _flight_ahead(tag: str, profile: PlatformProfile) -> FlightAhead:

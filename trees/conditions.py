@@ -103,17 +103,11 @@ class WaitForSteps(_Wait):
         return {"wanted": self.wanted, "counted": self.counted}
 
 
-class FindLandingEdge(_Wait):
-    """The landing edge by the stair counter's "end of world" (thesis 2.3.1, 3.2.7)."""
-
-    READS = (PERCEPTS,)
-
-    def reached(self, p: Percepts) -> bool:
-        return bool(p.end_of_world)
-
-
 SATURATION_MARGIN_DEG = 1.0
 """A reading within this of the inclinometer's limit is at the limit (5 sd of the TCM2 tilt noise)."""
+SATURATED_FALL_DEG = 5.0
+"""Out of a saturated reading, a fall by this much is the body leaving the stair line: 25 sd of the
+TCM2 tilt noise; on the stair line the body rides the nosings as a rigid line and reads steady."""
 
 
 def pitch_cap_deg(profile: PlatformProfile, deg: float) -> float:
@@ -188,7 +182,10 @@ class WaitForApex(_PitchWait):
     """Climbing, the pitch has fallen to ``fraction`` x the highest pitch seen since the wait began:
     the body is tipping onto the landing. The apex is relative to the peak, not to beta, because a
     short flight never pitches the body to beta (a 2-step flight under a 40 in chassis tops out near
-    asin(2 rise / 40)); a peak under ``min_peak_deg`` is no climb and triggers nothing."""
+    asin(2 rise / 40)); a peak under ``min_peak_deg`` is no climb and triggers nothing. A peak at
+    the inclinometer's limit says only that the body was steeper: then the fall out of the saturated
+    reading by ``SATURATED_FALL_DEG`` is the tip-over (the body propped on its lowered front tracks
+    on the landing reads 12 deg on a 43 deg flight)."""
 
     def __init__(
         self, name: str, profile: PlatformProfile = ANDROS, fraction: float = 0.7, min_peak_deg: float = 5.0
@@ -203,7 +200,11 @@ class WaitForApex(_PitchWait):
 
     def pitch_reached(self, t: float, pitch: float) -> bool:
         self.peak_deg = pitch if self.peak_deg is None else max(self.peak_deg, pitch)
-        return self.peak_deg >= self.min_peak_deg and pitch <= self.fraction * self.peak_deg
+        below = self.fraction * self.peak_deg
+        limit = self.profile.inclinometer_range_deg
+        if self.peak_deg >= limit - SATURATION_MARGIN_DEG:  # the true peak is unknown, beyond the range
+            below = max(below, limit - SATURATED_FALL_DEG)
+        return self.peak_deg >= self.min_peak_deg and pitch <= below
 
     def extras(self) -> dict:
         return {"peak_deg": self.peak_deg}
@@ -264,6 +265,16 @@ Behavior is given: the thesis's critical length, 1.5 x the 40 in robot length (3
 robot is in the wrong place, and ``FlightAhead``/``LandingEdgeAhead`` fail."""
 
 
+def floor_dropped_in(profile: PlatformProfile) -> float:
+    """A front-beam reading beyond this is the floor fallen away ahead: the farthest a body within
+    the level band can hold the beam above level ground (its rear axle down, the nose lifted by
+    ``LEVEL_DEG``, as when a flipper tip rides up nosing 1) plus the end-of-world jump (2.3.1)."""
+    lever = profile.ir_front_x_in + profile.chassis_length_in / 2
+    return (
+        profile.ir_height_in + lever * math.sin(math.radians(LEVEL_DEG)) + profile.stair_counter.eow_jump_in
+    )
+
+
 class FlightAhead(IPDBehaviour):
     """Ascending, before the flight: SUCCESS once a flight is seen (the pitch has risen out of the
     level band, or a step is counted); FAILURE with the reason if, instead, the ground falls away
@@ -281,14 +292,7 @@ class FlightAhead(IPDBehaviour):
         if p is None or e is None:
             return Status.RUNNING
         bound = APPROACH_MAX_IN + self.profile.flipper_length_in
-        # the floor as the front beam reads it while the body is still within the level band (the
-        # nose may already ride up nosing 1 on the flipper tips), plus the end-of-world jump
-        lever = self.profile.ir_front_x_in + self.profile.chassis_length_in / 2
-        drop = (
-            self.profile.ir_height_in
-            + lever * math.sin(math.radians(LEVEL_DEG))
-            + self.profile.stair_counter.eow_jump_in
-        )
+        drop = floor_dropped_in(self.profile)
         if p.step_count >= 1 or (p.pitch_deg is not None and p.pitch_deg > LEVEL_DEG):
             self.feedback_message = f"flight ahead after {e.travel_in:.0f} in"
             return Status.SUCCESS
@@ -305,11 +309,13 @@ class FlightAhead(IPDBehaviour):
 
 
 class LandingEdgeAhead(IPDBehaviour):
-    """Descending, before the edge: SUCCESS on end of world; FAILURE with the reason if the nose
-    pitches up out of the level band (the tracks are climbing: the robot faces up a flight from its
-    foot) or the front beam has dead-reckoned ``APPROACH_MAX_IN`` plus its lag behind the front axle
-    (``chassis_length_in / 2 - ir_front_x_in``) with no edge (no landing edge ahead): the robot stops
-    with its centre of mass on the landing."""
+    """Descending, before the edge, the wait that ends the drive to it: SUCCESS on end of world
+    (the landing edge, thesis 2.3.1, 3.2.7) with the floor fallen away under the front beam
+    (``floor_dropped_in``); FAILURE with the reason if the nose pitches up out of the level band
+    (the tracks are climbing: the robot faces up a flight from its foot), or if the front beam has
+    dead-reckoned ``APPROACH_MAX_IN`` plus its lag behind the front axle (``chassis_length_in / 2 -
+    ir_front_x_in``) with no edge (no landing edge ahead): the robot stops with its centre of mass
+    on the landing."""
 
     READS = (PERCEPTS, EVIDENCE)
 
@@ -318,13 +324,14 @@ class LandingEdgeAhead(IPDBehaviour):
         if p is None or e is None:
             return Status.RUNNING
         bound = APPROACH_MAX_IN + self.profile.chassis_length_in / 2 - self.profile.ir_front_x_in
-        if p.end_of_world:
-            self.feedback_message = f"landing edge after {e.travel_in:.0f} in"
-            return Status.SUCCESS
+        # the nose rising comes first: lifted by a riser, the front beam reads a jump too
         if p.pitch_deg is not None and p.pitch_deg > LEVEL_DEG:
             return self.fail(
                 f"wrong place: the ground rises ahead after {e.travel_in:.0f} in (not a landing)"
             )
+        if p.end_of_world and p.ir_front_in is not None and p.ir_front_in > floor_dropped_in(self.profile):
+            self.feedback_message = f"landing edge after {e.travel_in:.0f} in"
+            return Status.SUCCESS
         if e.travel_in > bound:
             return self.fail(f"wrong place: no landing edge within {bound:.0f} in")
         self.feedback_message = f"looking for the edge: {e.travel_in:.0f} of {bound:.0f} in"
@@ -334,8 +341,10 @@ class LandingEdgeAhead(IPDBehaviour):
 TRAVEL_TOLERANCE_STEPS = 0.5
 """The travel between the first and the last step counted must be within half a step length of
 (N - 1) step lengths: a miscounted step is a whole step length off, so half a step tells the two
-apart. After a slide back (the count went down) only the lower bound holds: the tracks turned while
-the robot slid, so commanded travel exceeds the way made good by an unknown amount."""
+apart (dead reckoning through the lag model is within 0.15 step of it on the kinematic world's
+flights). Gravity only slides the robot down the flight, and commanded travel cannot see a slide:
+climbing, a slide adds travel without progress, so the upper bound holds only while the count never
+went down; descending, a slide makes way without travel, so only the upper bound holds."""
 PEAK_FRACTION = 0.5
 """The pitch must have reached half the pitch the flight gives the body (capped to the
 inclinometer's range): a 2-step flight tops out at 14-17 deg, a long one at beta."""
@@ -390,7 +399,11 @@ class EvidenceAgrees(IPDBehaviour):
             between = e.travel_at_max_steps - e.travel_at_first_step
             self.travel_between_in = between
             expected, tol = (steps - 1) * self.step_length_in, TRAVEL_TOLERANCE_STEPS * self.step_length_in
-            if between < expected - tol or (e.steps_taken_off == 0 and between > expected + tol):
+            short, long = between < expected - tol, between > expected + tol
+            # gravity only slides the robot down: climbing, a slide adds travel (the tracks turn
+            # without progress), so only "short" is certain and "long" counts without a slide back;
+            # descending, a slide makes way without travel, so only "long" is certain
+            if (short and self.direction > 0) or (long and (self.direction < 0 or e.steps_taken_off == 0)):
                 why = (
                     f"travel {between:.0f} in from step 1 to step {steps}, not {expected:.0f} +- {tol:.0f} in"
                 )

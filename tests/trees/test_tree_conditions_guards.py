@@ -6,8 +6,8 @@ import pytest
 from py_trees.common import Status
 
 from ipd.trees.conditions import (
-    FindLandingEdge,
     IsProtocol,
+    LandingEdgeAhead,
     WaitForApex,
     WaitForLevel,
     WaitForNoseDown,
@@ -15,7 +15,7 @@ from ipd.trees.conditions import (
     WaitForSteps,
 )
 from ipd.trees.decorators import Timeout
-from ipd.trees.guards import SkewAlignmentGuard, StairCounterGuard
+from ipd.trees.guards import ClimbEvidence, SkewAlignmentGuard, StairCounterGuard
 
 
 def test_is_protocol_follows_the_arbiter(board):
@@ -65,13 +65,26 @@ def test_waits_fail_on_timeout(board):
     assert board.tick(node, t=20.0) is Status.SUCCESS  # reached on the tick it would time out: reached
 
 
-def test_find_landing_edge_by_end_of_world(board):
-    node = board.bind(Timeout(FindLandingEdge("edge"), 30.0))
+def test_landing_edge_by_end_of_world_with_the_floor_fallen_away(board):
+    board.set("evidence/climb", ClimbEvidence(travel_in=10.0))
+    node = board.bind(Timeout(LandingEdgeAhead("edge"), 30.0))
     assert board.tick(node, t=0.0, end_of_world=False) is Status.RUNNING
-    assert board.tick(node, t=1.0, end_of_world=True) is Status.SUCCESS
+    assert board.tick(node, t=0.5, end_of_world=True, ir_front_in=7.0) is Status.RUNNING  # not yet
+    assert board.tick(node, t=1.0, end_of_world=True, ir_front_in=11.0) is Status.SUCCESS
     node.stop(Status.INVALID)
     assert board.tick(node, t=2.0) is Status.RUNNING
-    assert board.tick(node, t=40.0) is Status.FAILURE
+    assert board.tick(node, t=40.0) is Status.FAILURE  # the Timeout
+
+
+def test_landing_edge_fails_where_the_ground_rises_or_after_its_bound(board):
+    board.set("evidence/climb", ClimbEvidence(travel_in=10.0))
+    node = board.bind(LandingEdgeAhead("edge"))
+    assert board.tick(node, pitch_deg=5.0, end_of_world=True, ir_front_in=11.0) is Status.FAILURE
+    assert "the ground rises ahead" in node.feedback_message
+    board.set("evidence/climb", ClimbEvidence(travel_in=67.0))
+    node.stop(Status.INVALID)
+    assert board.tick(node) is Status.FAILURE
+    assert node.feedback_message == "wrong place: no landing edge within 66 in"
 
 
 def test_wait_for_level_needs_the_pitch_held(board):

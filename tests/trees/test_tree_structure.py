@@ -34,11 +34,12 @@ def test_opening_sequence_then_guards_beside_the_arbiter(build):
     assert names(root) == ["Compute stair geometry", "Align platform", "Stair task"]
     task = root.children[2]
     assert isinstance(task, py_trees.composites.Parallel)
-    assert names(task) == ["Skew alignment guard", "Stair counter guard", "Protocol arbiter"]
+    guards = ["Skew alignment guard", "Stair counter guard", "Evidence guard"]
+    assert names(task) == [*guards, "Protocol arbiter"]
     # the parallel ends with the protocol: its policy waits on the arbiter only
     assert isinstance(task.policy, ParallelPolicy.SuccessOnSelected)
-    assert task.policy.children == [task.children[2]]
-    arbiter = task.children[2]
+    assert task.policy.children == [task.children[3]]
+    arbiter = task.children[3]
     assert isinstance(arbiter, py_trees.composites.Selector)
     assert len(arbiter.children) == 2
 
@@ -48,13 +49,15 @@ def stages(protocol):
 
 
 def test_ascend_protocol_stages_and_their_triggers():
-    arbiter = ascend_tree(LONG).children[2].children[2]
+    arbiter = ascend_tree(LONG).children[2].children[3]
     p1, p2 = arbiter.children
     assert [n for n, _ in stages(p1)] == [1, 2, 3, 4, 5, 6]
     assert [n for n, _ in stages(p2)] == [1, 2, 3, 4, 5, 6, 7]
     s = {n: node for n, node in ((c.stage_number, c) for c in p2.children if isinstance(c, Stage))}
     assert {bare(c).track for c in s[1].children} == {"front", "rear"}
-    assert bare(s[2].policy.children[0]).count == 2  # after two steps
+    two_steps, on_line = s[2].policy.children[0].children  # after two steps, with the body on the line
+    assert bare(two_steps).count == 2
+    assert [type(bare(c)).__name__ for c in on_line.children] == ["BodyOnStairLine", "WaitForSteps"]
     assert bare(s[3].policy.children[0]).from_end == 0  # until the last step
     flippers = {n: [bare(c).target for c in s[n].children if hasattr(bare(c), "track")] for n in (3, 4, 5)}
     assert flippers == {3: ["parallel_with_stair_line"], 4: ["down_to_catch"], 5: ["parallel_to_ground"]}
@@ -62,10 +65,10 @@ def test_ascend_protocol_stages_and_their_triggers():
 
 
 def test_descend_protocol_2_waits_for_the_third_to_last_step():
-    arbiter = descend_tree(LONG).children[2].children[2]
+    arbiter = descend_tree(LONG).children[2].children[3]
     p2 = arbiter.children[1]
     s = {c.stage_number: c for c in p2.children if isinstance(c, Stage)}
-    assert type(bare(s[1].policy.children[0])).__name__ == "FindLandingEdge"
+    assert type(bare(s[1].policy.children[0])).__name__ == "LandingEdgeAhead"
     until = s[4].policy.children[-1]  # the third to last step; if the count lags, the front tracks
     assert bare(until.children[0]).from_end == 2  # meeting the floor, or at the latest the floor itself
     assert [type(bare(c)).__name__ for c in until.children[1:]] == ["WaitForNoseRising", "WaitForLevel"]
