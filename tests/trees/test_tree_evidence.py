@@ -193,8 +193,26 @@ def test_flight_waits_grow_with_the_flight_and_fit_a_healthy_climb():
 
 @pytest.mark.slow
 @pytest.mark.parametrize("direction", ["ascend", "descend"])
-@pytest.mark.parametrize("steps", [2, 20, 60])
+@pytest.mark.parametrize("steps", [2, 20, 60, 200])  # 200: the most Set Behavior accepts
 def test_flights_of_every_length_climb_with_the_evidence(direction, steps):
     r = run_behavior(direction, StairParams(7.0, 11.0, steps, 0.0), seed=steps)
     assert r["result"] == "SUCCESS", r["reason"]
     assert r["steps_counted"] == r["steps_true"] == steps and r["hazards"] == [] and r["left_stairs"]
+
+
+@pytest.mark.slow
+def test_front_tracks_go_in_line_only_once_the_body_lies_on_the_stair_line():
+    """Ascend protocol 2, stage 3: with the count alone (two steps) the body was still pitching up
+    and the lagging flipper met the next riser; now the stage starts with the body on the line."""
+    params = StairParams(7.0, 11.0, 12, 0.0)
+    at_stage_3 = []
+
+    def watch(k):
+        if k.runner.stage == 3 and not at_stage_3:
+            at_stage_3.append(k.robot.truth)
+
+    r = run_behavior("ascend", params, seed=5, observer=watch)
+    assert r["result"] == "SUCCESS", r["reason"]
+    truth = at_stage_3[0]
+    assert truth.pitch_deg > 0.85 * params.pitch_deg  # truly on the line: the TCM2 read only 20
+    assert truth.rear_axle_x_in > 0.0  # the rear axle is past riser 1
