@@ -33,7 +33,9 @@ def test_pitch_on_the_flight_is_atan_rise_over_run():
     robot = robot_with_front_beam_at(3.0)
     robot.read(0.0)
     assert robot.truth.pitch_deg == pytest.approx(FLIGHT.pitch_deg, abs=1e-6)
-    assert robot.read(0.05).pitch_deg == pytest.approx(FLIGHT.pitch_deg, abs=0.06)  # TCM2, 0.1 deg
+    # the TCM2-20's inclinometer reads at most its range (profile), 0.1 deg resolution
+    expected = min(FLIGHT.pitch_deg, robot.profile.inclinometer_range_deg)
+    assert robot.read(0.05).pitch_deg == pytest.approx(expected, abs=0.06)
 
 
 @pytest.mark.parametrize(

@@ -11,6 +11,7 @@ import typing
 
 from py_trees.common import Status
 
+from ipd.core.filters import MedianFilter
 from ipd.core.profile import ANDROS, PlatformProfile
 from ipd.core.stair_geometry import StairParams
 from ipd.trees.base import (
@@ -287,16 +288,28 @@ class FlightAhead(IPDBehaviour):
 
     READS = (PERCEPTS, EVIDENCE)
 
+    def __init__(self, name: str, profile: PlatformProfile = ANDROS) -> None:
+        super().__init__(name, profile)
+        # the front beam through the counter's median (thesis 2.3.1: 3 samples): one GP2D12 spike
+        # is not the floor falling away
+        self._front = MedianFilter(profile.stair_counter.median_window)
+        self.front_in: float | None = None
+
+    def initialise(self) -> None:
+        self._front.reset()
+        self.front_in = None
+
     def update(self) -> Status:
         p, e = self.percepts, self.read(EVIDENCE)
         if p is None or e is None:
             return Status.RUNNING
         bound = APPROACH_MAX_IN + self.profile.flipper_length_in
         drop = floor_dropped_in(self.profile)
+        self.front_in = None if p.ir_front_in is None else self._front.update(p.ir_front_in)
         if p.step_count >= 1 or (p.pitch_deg is not None and p.pitch_deg > LEVEL_DEG):
             self.feedback_message = f"flight ahead after {e.travel_in:.0f} in"
             return Status.SUCCESS
-        if (p.ir_front_in is not None and p.ir_front_in > drop) or (
+        if (self.front_in is not None and self.front_in > drop) or (
             p.pitch_deg is not None and p.pitch_deg < -LEVEL_DEG
         ):
             return self.fail(

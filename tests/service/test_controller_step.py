@@ -266,9 +266,9 @@ def test_the_tree_as_it_ended_is_kept_for_the_status_page_until_the_next_behavio
     b = Bench()
     b.tick()
     b.control()
-    b.tick(datagram(set_behavior(1, parameter_3=3)))
+    b.tick(datagram(set_behavior(1)))  # the flight the world has: a wrong one now ends FAILURE
     assert b.c.last_tree is None
-    for _ in range(3000):
+    for _ in range(4000):
         b.tick()
         if b.c.last_result is not None:
             break
