@@ -278,7 +278,7 @@ def floor_dropped_in(profile: PlatformProfile) -> float:
 
 class FlightAhead(IPDBehaviour):
     """Ascending, before the flight: SUCCESS once a flight is seen (the pitch has risen out of the
-    level band, or a step is counted); FAILURE with the reason if, instead, the ground falls away
+    level band); FAILURE with the reason if, instead, the ground falls away
     ahead (the front beam reads the floor farther than the end-of-world jump beyond where a body
     within the level band can hold it, or the nose pitches down:
     the robot faces down a flight from its top) or ``APPROACH_MAX_IN`` plus the front flipper's reach
@@ -306,15 +306,16 @@ class FlightAhead(IPDBehaviour):
         bound = APPROACH_MAX_IN + self.profile.flipper_length_in
         drop = floor_dropped_in(self.profile)
         self.front_in = None if p.ir_front_in is None else self._front.update(p.ir_front_in)
-        if p.step_count >= 1 or (p.pitch_deg is not None and p.pitch_deg > LEVEL_DEG):
-            self.feedback_message = f"flight ahead after {e.travel_in:.0f} in"
-            return Status.SUCCESS
         if (self.front_in is not None and self.front_in > drop) or (
             p.pitch_deg is not None and p.pitch_deg < -LEVEL_DEG
         ):
             return self.fail(
                 f"wrong place: the ground falls away ahead after {e.travel_in:.0f} in (not a foot)"
             )
+        # the nose rising is the flight (a step counted alone may be the beam crossing a top edge)
+        if p.pitch_deg is not None and p.pitch_deg > LEVEL_DEG:
+            self.feedback_message = f"flight ahead after {e.travel_in:.0f} in"
+            return Status.SUCCESS
         if e.travel_in > bound:
             return self.fail(f"wrong place: no flight rises ahead within {bound:.0f} in")
         self.feedback_message = f"looking for the flight: {e.travel_in:.0f} of {bound:.0f} in"

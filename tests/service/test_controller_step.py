@@ -357,5 +357,5 @@ def test_a_failed_tree_names_the_node_that_failed():
         if b.c.running is None:
             break
     outcome = b.c.last_outcome
-    assert outcome["result"] == "FAILURE" and outcome["reason"].startswith("Align platform: not aligned")
+    assert outcome["result"] == "FAILURE" and "Align platform: timed out after 60 s" in outcome["reason"]
     assert b.c.last_result["result"] == "FAILURE"
