@@ -26,8 +26,21 @@ from ipd.core.halting import CONTROLLERS
 from ipd.core.profile import ANDROS, PlatformProfile
 from ipd.core.stair_geometry import StairParams
 from ipd.trees.actions import AlignPlatform, ComputeStairGeometry, Drive, MoveFlipper, StopRobot
-from ipd.trees.conditions import FindLandingEdge, IsProtocol, WaitForPitch, WaitForSteps
-from ipd.trees.guards import SkewAlignmentGuard, StairCounterGuard
+from ipd.trees.conditions import (
+    APPROACH_MAX_IN,
+    BodyOnStairLine,
+    EvidenceAgrees,
+    FlightAhead,
+    IsProtocol,
+    LandingEdgeAhead,
+    WaitForApex,
+    WaitForLevel,
+    WaitForNoseDown,
+    WaitForNoseRising,
+    WaitForSteps,
+)
+from ipd.trees.decorators import Timeout
+from ipd.trees.guards import EvidenceGuard, SkewAlignmentGuard, StairCounterGuard
 
 ASCEND_PCT = 40.0
 """Drive speed on the flight, percent of propulsive linear X (engineering choice: 3.2 in/s)."""
@@ -52,8 +65,30 @@ its lowest is the tips of the front tracks, in line with the stair line, proppin
 floor. With a 16 in flipper and a 11-15 in step hypotenuse that happens when the front axle is
 1-5 in from the last nosing, i.e. before the front beam (6 in behind the axle) is over it; the
 nose then lifts the beams off the stair line and the last nosing is seen from 7-10 in instead of
-4 (campaign seed 1, 26 runs ended 3 short that way). 2 deg is 10 sd of the TCM2 tilt noise
+4, and the count ends short (docs/CAMPAIGN.md, history). 2 deg is 10 sd of the TCM2 tilt noise
 (``SimNoise.tilt_sd_deg``); the pitch on the stair line is steady (rigid body on the nosings)."""
+ALIGN_TIMEOUT_S = 60.0
+"""Align platform: a half turn (180 deg) at the profile's 30 deg/s is 6 s at full rate; the fuzzy
+table slows the turn near the heading, so this bounds a stalled turn or a compass that never warms up."""
+FLIPPER_TIMEOUT_S = 20.0
+"""A flipper move: its whole mechanical range (-65..85 deg, thesis 2.1) at 20 deg/s is 7.5 s; the
+fuzzy sets slow the last degrees, so this bounds a jammed flipper or a silent track sensor."""
+TIME_MARGIN = 2.0
+"""A wait on the flight times out after twice the time the whole way takes at its stage's speed:
+room for a back slide and its re-climb, the skew guard's corrections and the halts of the flippers."""
+
+
+def flight_wait_s(params: StairParams, pct: float, profile: PlatformProfile = ANDROS) -> float:
+    """The timeout of a wait on the flight: ``TIME_MARGIN`` x the time to drive, at ``pct`` of the
+    profile's top speed, the whole way a behaviour can take: the approach (``APPROACH_MAX_IN``), the
+    flight (L along the stair line), the chassis and a flipper past its end, and the clear drive. It
+    grows with the flight: a 2-step flight at 20 % gets 4 minutes, 200 steps at 40 % 29 minutes."""
+    way = (
+        APPROACH_MAX_IN + params.length_in + profile.chassis_length_in + profile.flipper_length_in + CLEAR_IN
+    )
+    return TIME_MARGIN * way / (pct / 100.0 * profile.max_speed_in_s)
+
+
 CLEAR_IN = 40.0
 """Drive this far past the level point: half the chassis plus a flipper plus 4 in, so the whole body,
 flipper tips included, is off the flight (on the landing or the floor)."""
@@ -78,39 +113,68 @@ def _check(controller: str) -> None:
         raise ValueError(f"unknown controller {controller!r} (expected one of {', '.join(CONTROLLERS)})")
 
 
-def _flip(tag: str, track: str, pose: str, profile: PlatformProfile, controller: str) -> MoveFlipper:
-    return MoveFlipper(f"{tag} {track} tracks {pose.replace('_', ' ')}", track, pose, profile, controller)
+def _timed(node: Behaviour, duration_s: float) -> Timeout:
+    return Timeout(node, duration_s)
 
 
-def ascend_protocol_1(profile: PlatformProfile = ANDROS, controller: str = "predictive") -> Behaviour:
+def _flip(tag: str, track: str, pose: str, profile: PlatformProfile, controller: str) -> Timeout:
+    name = f"{tag} {track} tracks {pose.replace('_', ' ')}"
+    return _timed(MoveFlipper(name, track, pose, profile, controller), FLIPPER_TIMEOUT_S)
+
+
+def ascend_protocol_1(
+    params: StairParams, profile: PlatformProfile = ANDROS, controller: str = "predictive"
+) -> Behaviour:
     """Ascend protocol 1 (thesis 3.2.4): front tracks to beta; drive up past the last step onto the
-    landing (with the catch over the apex of ``_over_the_apex``)."""
+    landing (with the catch over the apex of ``_over_the_apex``); failing early if no flight rises
+    ahead (``FlightAhead``), and at the end only if the evidence disagrees (``EvidenceAgrees``)."""
     t = "A1"
     front_beta = _flip(t, "front", "aligned_with_beta", profile, controller)
+    up = [_last_step(t, params, profile)]
     return py_trees.composites.Sequence(
         "Ascend protocol 1",
         memory=True,
         children=[
             IsProtocol(f"{t} protocol 1?", 1, profile),
             Stage(1, f"{t}.1 front tracks aligned with beta", [front_beta]),
-            _drive_until(t, 2, "drive up to the last step", ASCEND_PCT, profile, [_last_step(t, profile)]),
-            *_over_the_apex(t, 3, profile, controller),
+            _drive_until(
+                t, 2, "drive up to the last step", ASCEND_PCT, profile, up, [_flight_ahead(t, profile)]
+            ),
+            *_over_the_apex(t, 3, params, profile, controller),
             _clear(t, 5, "clear of the edge", ASCEND_PCT, profile),
             Stage(6, f"{t}.6 stop", [StopRobot(f"{t} stop", profile)]),
+            EvidenceAgrees(f"{t} evidence agrees", 1, params, profile),
         ],
     )
 
 
-def ascend_protocol_2(profile: PlatformProfile = ANDROS, controller: str = "predictive") -> Behaviour:
+def ascend_protocol_2(
+    params: StairParams, profile: PlatformProfile = ANDROS, controller: str = "predictive"
+) -> Behaviour:
     """Ascend protocol 2 (thesis 3.2.5): front tracks to beta and rear parallel to the ground; drive up;
-    after 2 steps front tracks parallel with the stair line; at the last step front tracks down to catch
-    the robot over the apex."""
+    after 2 steps, once the body lies on the stair line (``BodyOnStairLine``: pitch and travel, not the
+    count alone, which comes while the body still pitches up), front tracks parallel with the stair
+    line; at the last step front tracks down to catch the robot over the apex."""
     t = "A2"
     prepare = [
         _flip(t, "front", "aligned_with_beta", profile, controller),
         _flip(t, "rear", "parallel_to_ground", profile, controller),
     ]
-    two_steps = WaitForSteps(f"{t} two steps", count=2, profile=profile)
+    wait = flight_wait_s(params, ASCEND_PCT, profile)
+    two_steps = py_trees.composites.Sequence(
+        f"{t}.2 until",
+        True,
+        [
+            _timed(WaitForSteps(f"{t} two steps", count=2, profile=profile), wait),
+            _any(
+                f"{t}.2 on the stair line",
+                [
+                    _timed(BodyOnStairLine(f"{t} body on the stair line", profile), wait),
+                    _last_step(f"{t}.2", params, profile),
+                ],
+            ),
+        ],
+    )
     in_line = [_flip(t, "front", "parallel_with_stair_line", profile, controller)]
     return py_trees.composites.Sequence(
         "Ascend protocol 2",
@@ -118,24 +182,29 @@ def ascend_protocol_2(profile: PlatformProfile = ANDROS, controller: str = "pred
         children=[
             IsProtocol(f"{t} protocol 2?", 2, profile),
             Stage(1, f"{t}.1 front tracks to beta, rear parallel to the ground", prepare),
-            _drive_until(t, 2, "drive up two steps", ASCEND_PCT, profile, [two_steps]),
+            _drive_until(
+                t, 2, "drive up two steps", ASCEND_PCT, profile, [two_steps], [_flight_ahead(t, profile)]
+            ),
             _drive_until(
                 t,
                 3,
                 "front tracks parallel with the stair line",
                 ASCEND_PCT,
                 profile,
-                [_last_step(t, profile)],
+                [_last_step(t, params, profile)],
                 in_line,
             ),
-            *_over_the_apex(t, 4, profile, controller),
+            *_over_the_apex(t, 4, params, profile, controller),
             _clear(t, 6, "clear of the edge", ASCEND_PCT, profile),
             Stage(7, f"{t}.7 stop", [StopRobot(f"{t} stop", profile)]),
+            EvidenceAgrees(f"{t} evidence agrees", 1, params, profile),
         ],
     )
 
 
-def descend_protocol_1(profile: PlatformProfile = ANDROS, controller: str = "predictive") -> Behaviour:
+def descend_protocol_1(
+    params: StairParams, profile: PlatformProfile = ANDROS, controller: str = "predictive"
+) -> Behaviour:
     """Descend protocol 1 (thesis 3.2.6): drive to the edge; front tracks down to catch; drive over the
     edge with the front tracks parallel to the ground; on the floor, drive away.
 
@@ -159,25 +228,29 @@ def descend_protocol_1(profile: PlatformProfile = ANDROS, controller: str = "pre
         memory=True,
         children=[
             IsProtocol(f"{t} protocol 1?", 1, profile),
-            _drive_until(t, 1, "drive to the edge", EDGE_PCT, profile, [_edge(t, profile)]),
+            _drive_until(t, 1, "drive to the edge", EDGE_PCT, profile, [_edge(t, params, profile)]),
             Stage(2, f"{t}.2 front tracks down to catch, rear tracks down to rotate", catch),
             Stage(3, f"{t}.3 drive over the edge", [over], until=over),
             _drive_until(
                 t, 4, "front tracks parallel to the ground, onto the floor", DESCEND_PCT, profile,
-                [_level(t, "floor", profile)], level, finish_actions=True,
+                [_level(t, "floor", params, DESCEND_PCT, profile)], level, finish_actions=True,
             ),
             _clear(t, 5, "drive away", DESCEND_PCT, profile),
             Stage(6, f"{t}.6 stop", [StopRobot(f"{t} stop", profile)]),
+            EvidenceAgrees(f"{t} evidence agrees", -1, params, profile),
         ],
     )  # fmt: skip
 
 
-def descend_protocol_2(profile: PlatformProfile = ANDROS, controller: str = "predictive") -> Behaviour:
+def descend_protocol_2(
+    params: StairParams, profile: PlatformProfile = ANDROS, controller: str = "predictive"
+) -> Behaviour:
     """Descend protocol 2 (thesis 3.2.7): drive to the edge (end of world); front tracks down to catch
     and rear tracks down to rotate onto the stair plane; forward until the main tracks are on the
     stairs; rear tracks horizontal; down to the third to last step; front tracks parallel to the
     ground; drive off and away."""
     t = "D2"
+    wait = flight_wait_s(params, DESCEND_PCT, profile)
     catch = [
         _flip(t, "front", "down_to_catch", profile, controller),
         _flip(t, "rear", "rear_down_to_rotate", profile, controller),
@@ -186,7 +259,7 @@ def descend_protocol_2(profile: PlatformProfile = ANDROS, controller: str = "pre
     on_flight = _any(
         f"{t}.3 until",
         [
-            WaitForPitch(f"{t} on the flight", "on_flight", profile),
+            _timed(WaitForNoseDown(f"{t} on the flight", profile), wait),
             Drive(
                 f"{t}.3 drive",
                 DESCEND_PCT,
@@ -201,15 +274,14 @@ def descend_protocol_2(profile: PlatformProfile = ANDROS, controller: str = "pre
     third_to_last = _any(
         f"{t}.4 until",
         [
-            WaitForSteps(f"{t} third to last step", from_end=2, profile=profile),
-            WaitForPitch(
-                f"{t} front tracks meet the floor",
-                "nose_rising",
-                profile,
-                fraction=ON_LINE_FRACTION,
-                rise_deg=FLOOR_RISE_DEG,
+            _timed(WaitForSteps(f"{t} third to last step", from_end=2, profile=profile), wait),
+            _timed(
+                WaitForNoseRising(
+                    f"{t} front tracks meet the floor", profile, ON_LINE_FRACTION, FLOOR_RISE_DEG
+                ),
+                wait,
             ),
-            _level(t, "floor early", profile),
+            _level(t, "floor early", params, DESCEND_PCT, profile),
         ],
     )
     on_the_flight = [
@@ -225,7 +297,7 @@ def descend_protocol_2(profile: PlatformProfile = ANDROS, controller: str = "pre
         memory=True,
         children=[
             IsProtocol(f"{t} protocol 2?", 2, profile),
-            _drive_until(t, 1, "drive to the edge", EDGE_PCT, profile, [_edge(t, profile)]),
+            _drive_until(t, 1, "drive to the edge", EDGE_PCT, profile, [_edge(t, params, profile)]),
             Stage(2, f"{t}.2 front tracks down to catch, rear tracks down to rotate", catch),
             Stage(3, f"{t}.3 forward until the main tracks are on the stairs", [on_flight], until=on_flight),
             _drive_until(
@@ -234,10 +306,11 @@ def descend_protocol_2(profile: PlatformProfile = ANDROS, controller: str = "pre
             ),
             _drive_until(
                 t, 5, "front tracks parallel to the ground, onto the floor", DESCEND_PCT, profile,
-                [_level(t, "floor", profile)], front_level, finish_actions=True,
+                [_level(t, "floor", params, DESCEND_PCT, profile)], front_level, finish_actions=True,
             ),
             _clear(t, 6, "drive off and away", DESCEND_PCT, profile),
             Stage(7, f"{t}.7 stop", [StopRobot(f"{t} stop", profile)]),
+            EvidenceAgrees(f"{t} evidence agrees", -1, params, profile),
         ],
     )  # fmt: skip
 
@@ -247,16 +320,22 @@ def _any(name: str, children: list[Behaviour]) -> py_trees.composites.Parallel:
     return py_trees.composites.Parallel(name, ParallelPolicy.SuccessOnOne(), children)
 
 
-def _edge(tag: str, profile: PlatformProfile) -> FindLandingEdge:
-    return FindLandingEdge(f"{tag} end of world", profile)
+def _edge(tag: str, params: StairParams, profile: PlatformProfile) -> Timeout:
+    edge = LandingEdgeAhead(f"{tag} end of world", profile)
+    return _timed(edge, flight_wait_s(params, EDGE_PCT, profile))
 
 
-def _last_step(tag: str, profile: PlatformProfile) -> WaitForSteps:
-    return WaitForSteps(f"{tag} last step", from_end=0, profile=profile)
+def _flight_ahead(tag: str, profile: PlatformProfile) -> FlightAhead:
+    return FlightAhead(f"{tag} flight ahead", profile)
 
 
-def _level(tag: str, where: str, profile: PlatformProfile) -> WaitForPitch:
-    return WaitForPitch(f"{tag} level on the {where}", "level", profile)
+def _last_step(tag: str, params: StairParams, profile: PlatformProfile) -> Timeout:
+    wait = flight_wait_s(params, ASCEND_PCT, profile)
+    return _timed(WaitForSteps(f"{tag} last step", from_end=0, profile=profile), wait)
+
+
+def _level(tag: str, where: str, params: StairParams, pct: float, profile: PlatformProfile) -> Timeout:
+    return _timed(WaitForLevel(f"{tag} level on the {where}", profile), flight_wait_s(params, pct, profile))
 
 
 def _clear(tag: str, number: int, what: str, pct: float, profile: PlatformProfile) -> Stage:
@@ -265,11 +344,15 @@ def _clear(tag: str, number: int, what: str, pct: float, profile: PlatformProfil
     )
 
 
-def _over_the_apex(tag: str, number: int, profile: PlatformProfile, controller: str) -> list[Behaviour]:
+def _over_the_apex(
+    tag: str, number: int, params: StairParams, profile: PlatformProfile, controller: str
+) -> list[Behaviour]:
     """Front tracks down to catch the robot as it passes the apex (thesis 3.2.5, fig. 3-7c), then,
     beyond the thesis, front tracks back parallel to the ground once the body tips onto the landing,
     so that it does not stand propped on its flipper tips."""
-    over = WaitForPitch(f"{tag} over the apex", "over_apex", profile, fraction=0.5)
+    over = _timed(
+        WaitForApex(f"{tag} over the apex", profile, fraction=0.5), flight_wait_s(params, CATCH_PCT, profile)
+    )
     catch = [_flip(tag, "front", "down_to_catch", profile, controller)]
     flat = [_flip(tag, "front", "parallel_to_ground", profile, controller)]
     return [
@@ -277,7 +360,7 @@ def _over_the_apex(tag: str, number: int, profile: PlatformProfile, controller: 
                      [over], catch),
         _drive_until(
             tag, number + 1, "front tracks parallel to the ground on the landing", ASCEND_PCT, profile,
-            [_level(tag, "landing", profile)], flat, finish_actions=True,
+            [_level(tag, "landing", params, ASCEND_PCT, profile)], flat, finish_actions=True,
         ),
     ]  # fmt: skip
 
@@ -308,7 +391,7 @@ def opening_sequence(params: StairParams, profile: PlatformProfile, controller: 
     """Steps 1-2 of fig. 3-4: stair geometry, then align platform."""
     return [
         ComputeStairGeometry("Compute stair geometry", params, profile),
-        AlignPlatform("Align platform", profile, controller),
+        _timed(AlignPlatform("Align platform", profile, controller), ALIGN_TIMEOUT_S),
     ]
 
 
@@ -322,6 +405,7 @@ def stair_task(protocols: list[Behaviour], profile: PlatformProfile) -> py_trees
         [
             SkewAlignmentGuard("Skew alignment guard", profile),
             StairCounterGuard("Stair counter guard", profile),
+            EvidenceGuard("Evidence guard", profile),
             arbiter,
         ],
     )
@@ -332,7 +416,10 @@ def ascend_tree(
 ) -> Behaviour:
     """Set Behavior 1: stair ascent (thesis 3.2.2-3.2.5)."""
     _check(controller)
-    protocols = [ascend_protocol_1(profile, controller), ascend_protocol_2(profile, controller)]
+    protocols = [
+        ascend_protocol_1(params, profile, controller),
+        ascend_protocol_2(params, profile, controller),
+    ]
     return py_trees.composites.Sequence(
         "Set Behavior 1: ascend",
         memory=True,
@@ -345,7 +432,10 @@ def descend_tree(
 ) -> Behaviour:
     """Set Behavior 2: stair descent (thesis 3.2.2, 3.2.3, 3.2.6, 3.2.7)."""
     _check(controller)
-    protocols = [descend_protocol_1(profile, controller), descend_protocol_2(profile, controller)]
+    protocols = [
+        descend_protocol_1(params, profile, controller),
+        descend_protocol_2(params, profile, controller),
+    ]
     return py_trees.composites.Sequence(
         "Set Behavior 2: descend",
         memory=True,
@@ -364,9 +454,11 @@ def aux_actuator_tree(
     _check(controller)
     children: list[Behaviour] = []
     if front_deg is not None:
-        children.append(MoveFlipper("Aux 5: front track", "front", float(front_deg), profile, controller))
+        front = MoveFlipper("Aux 5: front track", "front", float(front_deg), profile, controller)
+        children.append(_timed(front, FLIPPER_TIMEOUT_S))
     if rear_deg is not None:
-        children.append(MoveFlipper("Aux 6: rear track", "rear", float(rear_deg), profile, controller))
+        rear = MoveFlipper("Aux 6: rear track", "rear", float(rear_deg), profile, controller)
+        children.append(_timed(rear, FLIPPER_TIMEOUT_S))
     return py_trees.composites.Parallel(
         "Set Auxiliary Actuators", ParallelPolicy.SuccessOnAll(synchronise=True), children
     )

@@ -266,9 +266,9 @@ def test_the_tree_as_it_ended_is_kept_for_the_status_page_until_the_next_behavio
     b = Bench()
     b.tick()
     b.control()
-    b.tick(datagram(set_behavior(1, parameter_3=3)))
+    b.tick(datagram(set_behavior(1)))  # the flight the world has: a wrong one now ends FAILURE
     assert b.c.last_tree is None
-    for _ in range(3000):
+    for _ in range(4000):
         b.tick()
         if b.c.last_result is not None:
             break
@@ -357,5 +357,5 @@ def test_a_failed_tree_names_the_node_that_failed():
         if b.c.running is None:
             break
     outcome = b.c.last_outcome
-    assert outcome["result"] == "FAILURE" and outcome["reason"].startswith("Align platform: not aligned")
+    assert outcome["result"] == "FAILURE" and "Align platform: timed out after 60 s" in outcome["reason"]
     assert b.c.last_result["result"] == "FAILURE"
