@@ -80,20 +80,38 @@ def test_a_users_own_hardware_runs_through_the_whole_controller(tmp_path):
     summary, trace = run_closed_loop(rig, STAIRS, "ascend", max_time_s=30.0, trace=path)
     assert trace == str(path)
     # The opening sequence ran on the rig: front flippers raised towards the stair pitch, then the
-    # protocol drove forward; there is no stair on a bench, so the time limit ends it.
+    # protocol drove forward. On blocks the beams see the floor 20 in down, not a flight rising
+    # ahead: the wrong-place check fails the climb before it starts (issue 12), long before 30 s.
     assert summary["stage"] >= 2 and summary["protocol"] == 1
     assert 0.8 * STAIRS.pitch_deg < rig.front_deg < 1.1 * STAIRS.pitch_deg
     assert max(c.linear_x_pct for _, c in rig.written) > 0.0
-    assert summary["result"] == "FAILURE" and summary["reason"] == "timeout"
-    # At the limit the operator's Set Emergency stops the robot, then the loop settles for 1 s.
-    assert all(c.is_stop for t, c in rig.written if t >= 30.0)
-    assert summary["ticks"] == len(rig.written) == round(31.0 / 0.05)
+    assert summary["result"] == "FAILURE" and summary["reason"].startswith("wrong place")
+    assert rig.written[-1][1].is_stop and summary["sim_time_s"] < 30.0
+    assert summary["ticks"] == len(rig.written)
     assert summary["steps_true"] is None and summary["hazards"] is None  # no truth callback given
     lines = list(read_trace(path))
     inbound = [bytes.fromhex(i["hex"]) for line in lines for i in line.get("inbound", ())]
     messages = [type(jc.decode(data)[1]).__name__ for data in inbound]
+    assert messages == ["RequestComponentControl", "SetBehavior"]
+    assert lines[-1] == {
+        "version": 2, "kind": "end", "t": lines[-2]["t"], "reason": "complete", "ticks": summary["ticks"]
+    }  # fmt: skip
+    assert replay_trace(load_trace(path)).identical
+
+
+def test_at_the_time_limit_the_operator_stops_the_robot(tmp_path):
+    rig = BlocksRig()
+    path = tmp_path / "rig.jsonl"
+    summary, _ = run_closed_loop(rig, STAIRS, "ascend", max_time_s=2.0, trace=path)
+    assert summary["result"] == "FAILURE" and summary["reason"] == "timeout"
+    # At the limit the operator's Set Emergency stops the robot, then the loop settles for 1 s.
+    assert all(c.is_stop for t, c in rig.written if t >= 2.0)
+    assert summary["ticks"] == len(rig.written) == round(3.0 / 0.05)
+    lines = list(read_trace(path))
+    inbound = [bytes.fromhex(i["hex"]) for line in lines for i in line.get("inbound", ())]
+    messages = [type(jc.decode(data)[1]).__name__ for data in inbound]
     assert messages == ["RequestComponentControl", "SetBehavior", "SetEmergency"]
-    assert lines[-1] == {"version": 2, "kind": "end", "t": lines[-2]["t"], "reason": "timeout", "ticks": 620}
+    assert lines[-1]["reason"] == "timeout" and lines[-1]["ticks"] == 60
     assert replay_trace(load_trace(path)).identical
 
 

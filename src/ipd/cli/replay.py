@@ -16,6 +16,7 @@ from typing import Any
 
 from ipd.cli import UsageError
 from ipd.cli import args as kinds
+from ipd.trees import TREES_REVISION
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -37,7 +38,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--controller", choices=("thesis", "predictive"), default="predictive", help="raw logs only"
     )
-    p.add_argument("--record", metavar="FILE", help="raw sensor logs: write the re-execution as a trace")
+    p.add_argument(
+        "--record",
+        metavar="FILE",
+        help="write the re-execution as a trace: a raw log's run, or a trace recorded by earlier trees "
+        "converted to today's (its inputs kept, its outputs re-derived; docs/trace_format.md)",
+    )
+    p.add_argument("--overwrite", action="store_true", help="replace a file already at --record FILE")
     p.add_argument("--json", action="store_true", help="print the result as one JSON object")
     p.add_argument(
         "--progress",
@@ -96,8 +103,8 @@ def _replay_trace(args: argparse.Namespace) -> int:
     from ipd.observe.replay import replay_trace
     from ipd.service.trace import TraceError
 
-    if args.behavior or args.stairs or args.record:
-        raise UsageError("--behavior, --stairs and --record are for raw sensor logs; a trace carries its own")
+    if args.behavior or args.stairs:
+        raise UsageError("--behavior and --stairs are for raw sensor logs; a trace carries its own")
     trace = load_trace_file("replay", args.trace)
     first = trace.ticks[0].tick
     if first != 0 or trace.header.get("part", 0) != 0:
@@ -107,11 +114,20 @@ def _replay_trace(args: argparse.Namespace) -> int:
             f"{args.trace}: the trace starts at tick {first} (rotation deleted the parts before it); "
             "replay needs the first state, tick 0"
         )
+    if args.record:
+        return _convert(args, trace)
     try:
         with progress_bar(_show_progress(args), len(trace.ticks), "replay") as advance:
             report = replay_trace(trace, until=args.until, compare=args.compare, progress=advance)
     except TraceError as exc:
         raise UsageError(str(exc)) from None
+    if report.first_difference is not None and report.recorded_revision != TREES_REVISION:
+        print(
+            f"ipd replay: {args.trace} was recorded by tree revision {report.recorded_revision}; today's "
+            f"trees are revision {TREES_REVISION} and decide differently. `ipd replay {args.trace} --record "
+            "NEW.jsonl` converts it (docs/trace_format.md, tree revisions)",
+            file=sys.stderr,
+        )
     if args.json:
         print(json.dumps(report.as_json(), allow_nan=False))
     elif report.first_difference is not None:
@@ -125,6 +141,38 @@ def _replay_trace(args: argparse.Namespace) -> int:
     return 0 if report.identical else 1
 
 
+def _convert(args: argparse.Namespace, trace: Any) -> int:
+    """``--record`` on a trace: the converter to today's trees (``ipd.observe.replay.convert_trace``)."""
+    from ipd.observe.replay import convert_trace
+    from ipd.service.trace import TraceError, trace_parts
+
+    if args.until is not None:
+        raise UsageError("--until does not apply to converting a trace: the whole trace is converted")
+    out, _ = kinds.output_file(args.record, kinds.TRACE_FORMATS, flag="--record")
+    if out.resolve() in {p.resolve() for p in trace_parts(args.trace) if p.exists()}:
+        raise UsageError(f"--record {args.record}: that is the trace being converted; name another file")
+    if not args.overwrite and (taken := [p for p in trace_parts(out) if p.exists()]):
+        raise UsageError(f"--record {args.record}: {taken[0]} exists; give --overwrite to replace it")
+    try:
+        done = convert_trace(trace, out, overwrite=True)
+    except TraceError as exc:
+        raise UsageError(str(exc)) from None
+    except OSError as exc:
+        raise UsageError(f"--record {args.record}: {exc.strerror or exc}") from None
+    if args.json:
+        print(json.dumps(done.as_json(), allow_nan=False))
+    else:
+        change = done.first_command_change
+        since = "every command as recorded"
+        if change is not None:
+            since = f"commands differ from tick {change['tick']}"
+        print(
+            f"converted {done.ticks} ticks from tree revision {done.from_revision} to {TREES_REVISION} "
+            f"into {done.output}: {since}"
+        )
+    return 0
+
+
 def _replay_raw(args: argparse.Namespace) -> int:
     from ipd.observe.replay import load_raw_log, replay_raw
     from ipd.service.closed_loop import ClosedLoopError
@@ -134,7 +182,9 @@ def _replay_raw(args: argparse.Namespace) -> int:
         raise UsageError(f"{args.trace} is a raw sensor log: give --behavior ascend|descend and --stairs")
     params = args.stairs
     if args.record:
-        kinds.output_file(args.record, kinds.TRACE_FORMATS, flag="--record")
+        out, _ = kinds.output_file(args.record, kinds.TRACE_FORMATS, flag="--record")
+        if not args.overwrite and out.exists():
+            raise UsageError(f"--record {args.record}: the file exists; give --overwrite to replace it")
     try:
         frames = load_raw_log(args.trace)
         with progress_bar(_show_progress(args), len(frames), "replay") as advance:

@@ -36,15 +36,17 @@ from ipd.service.access import AllowList
 from ipd.service.closed_loop import ClosedLoopTick, run_closed_loop
 from ipd.service.controller import Controller, Inbound
 from ipd.service.discovery import DiscoveryConfig
-from ipd.service.tick_record import outputs
+from ipd.service.tick_record import outputs, tick_line
 from ipd.service.trace import (
     TraceError,
+    TraceWriter,
     TreeView,
     check_tree_line,
     frame_from_json,
     read_trace,
     trace_parts,
 )
+from ipd.trees import TREES_REVISION
 from jaus_codec import Address
 
 MAX_DIFFERENCES = 8  # what differs on the first differing tick, at most this many items
@@ -296,6 +298,7 @@ class ReplayReport:
     first_difference: dict[str, Any] | None = None
     final_state: str | None = None
     last_result: dict[str, Any] | None = None
+    recorded_revision: int = TREES_REVISION  # the trees' revision that recorded the trace
 
     @property
     def identical(self) -> bool:
@@ -317,6 +320,8 @@ class ReplayReport:
             "first_difference": self.first_difference,
             "final_state": self.final_state,
             "last_result": self.last_result,
+            "recorded_trees_revision": self.recorded_revision,
+            "trees_revision": TREES_REVISION,
             "wall_s": round(self.wall_s, 4),
             "speed_x": round(self.speed_x, 1),
         }
@@ -361,7 +366,72 @@ def replay_trace(
         first,
         controller.state,
         controller.last_result,
+        recorded_revision(trace.header),
     )
+
+
+def recorded_revision(header: dict[str, Any]) -> int:
+    """The trees' revision a trace was recorded by (``ipd.trees.TREES_REVISION``; 1 before it was kept)."""
+    value = header.get("trees_revision", 1)
+    if not isinstance(value, int) or isinstance(value, bool) or value < 1:
+        raise TraceError(f"trace header trees_revision {value!r} is not a revision number")
+    return value
+
+
+@dataclass
+class Conversion:
+    """What :func:`convert_trace` wrote: the ticks, and the first whose command changed."""
+
+    source: str
+    output: str
+    ticks: int
+    from_revision: int
+    first_command_change: dict[str, Any] | None
+
+    def as_json(self) -> dict[str, Any]:
+        return {
+            "trace": self.source,
+            "output": self.output,
+            "ticks": self.ticks,
+            "from_trees_revision": self.from_revision,
+            "trees_revision": TREES_REVISION,
+            "first_command_change": self.first_command_change,
+        }
+
+
+def convert_trace(trace: Trace, output: str | os.PathLike[str], *, overwrite: bool = False) -> Conversion:
+    """The documented converter for a trace recorded by earlier trees: re-execute its recorded
+    inputs (every frame and datagram, unchanged) through today's Controller and write them with
+    today's outputs, so the new trace replays exactly. The trees may decide differently from some
+    tick on; from then the recorded frames are what the old decisions made the world give, so the
+    new trace is an open-loop re-execution, not a new run. The first tick whose command differs is
+    returned (and named in the new header, ``converted_from``)."""
+    controller = controller_for(trace.header)
+    source = recorded_revision(trace.header)
+    header = {k: v for k, v in trace.header.items() if k not in ("version", "kind", "part", "deleted")}
+    header |= {"trees_revision": TREES_REVISION}
+    header["converted_from"] = {"trace": str(trace.path), "trees_revision": source}
+    changed: dict[str, Any] | None = None
+    lines: list[dict[str, Any]] = []
+    for item in trace.ticks:
+        result = controller.step(item.t, item.frame, item.inbox)
+        line = tick_line(item.tick, item.t, item.frame, item.inbox, result)
+        if changed is None and _plain(line["command"]) != item.line.get("command"):
+            changed = {
+                "tick": item.tick,
+                "t": item.t,
+                "where": item.where,
+                "recorded": item.line.get("command"),
+                "converted": _plain(line["command"]),
+            }
+        lines.append(line)
+    header["converted_from"]["first_command_change"] = None if changed is None else changed["tick"]
+    with TraceWriter(output, header, max_bytes=0, overwrite=overwrite) as writer:
+        for line in lines:
+            writer.write(line)
+        if writer.error is not None:
+            raise OSError(f"{output}: {writer.error}")
+    return Conversion(str(trace.path), str(output), len(lines), source, changed)
 
 
 # -------------------------------------------------------------------------------------- raw sensor logs

@@ -33,6 +33,7 @@ from ipd.service.controller import Controller, Inbound, TickResult
 from ipd.service.node import IPD
 from ipd.service.tickloop import TickLoop
 from ipd.service.trace import TraceWriter, TreeView
+from ipd.trees.explain import failure_cause
 from jaus_codec import Address
 
 OCU_ADDRESS = Address(2, 1, 40, 1)  # a System Commander (RA 3.3 ID 40), as ``ipd send`` uses
@@ -209,9 +210,12 @@ def world_summary(
 
 
 def failure_reason(rows: Sequence[Mapping[str, Any]]) -> str:
-    """The feedback of the deepest failed node of a tree as it ended ("failed" if none says why)."""
-    failed = [r for r in rows if r["status"] == "FAILURE" and r["feedback"]]
-    return failed[-1]["feedback"] if failed else "failed"
+    """The feedback of the node whose failure made the tree fail (``ipd.trees.explain``), else its
+    name ("failed" if the tree did not fail)."""
+    row = failure_cause(rows)
+    if row is None:
+        return "failed"
+    return str(row.get("feedback") or row.get("name"))
 
 
 class _Outcome:

@@ -47,6 +47,7 @@ from ipd.service.behaviours import (
 from ipd.service.endpoint import Request
 from ipd.service.lifecycle import Lifecycle
 from ipd.service.node import IPD, PRIMITIVE_DRIVER
+from ipd.trees.explain import failure_cause
 from ipd.trees.runner import BehaviorRunner, TreeRecorder
 
 _BEHAVIOR_REPORT_PV = 0b111111  # Report Behavior parameters 1-6
@@ -320,10 +321,9 @@ class Supervisor:
 
 
 def _failed_node(rows: list[dict[str, Any]]) -> str | None:
-    """The deepest node that failed (the last in tree order), with its feedback."""
-    failed = [r for r in rows if str(r.get("status")) in ("FAILURE", "Status.FAILURE")]
-    if not failed:
+    """The node whose failure made the tree fail (``ipd.trees.explain``), with its feedback."""
+    row = failure_cause(rows)
+    if row is None:
         return None
-    row = failed[-1]
     feedback = row.get("feedback")
     return f"{row.get('name')}: {feedback}" if feedback else str(row.get("name"))

@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import IO, Any
 
 from ipd.core.frames import ActuatorCommand, SensorFrame
+from ipd.trees import TREES_REVISION
 
 TRACE_VERSION = 2
 DEFAULT_MAX_BYTES = 64 * 1024 * 1024
@@ -169,7 +170,8 @@ class TraceWriter:
 
     def _open_part(self, mode: str) -> IO[bytes]:
         f = open(self.path, mode, buffering=0)  # noqa: SIM115 - kept open for the run
-        head = {"version": TRACE_VERSION, "kind": "header", "part": self.part, **self.header}
+        head = {"version": TRACE_VERSION, "kind": "header", "part": self.part}
+        head |= {"trees_revision": TREES_REVISION, **self.header}
         if self.deleted is not None:
             head["deleted"] = dict(self.deleted)
         data = (json.dumps(head, separators=(",", ":")) + "\n").encode()
