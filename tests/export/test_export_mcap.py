@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 from foxglove_helpers import ipd, read_mcap, record_climb
 
+from ipd.core.profile import ANDROS
 from ipd.observe.replay import load_trace
 
 pytest.importorskip("mcap")
@@ -73,9 +74,11 @@ def test_the_world_truth_is_the_recorded_world(climb: tuple[Path, Path, dict]) -
     trace_path, out, _ = climb
     trace = load_trace(trace_path)
     truth = [m for _, _, m in read_mcap(out)["/ipd/truth"]]
-    # the compass pitch (measured, noisy) follows the true chassis pitch of the re-simulated world
+    # the compass pitch (measured, noisy) follows the true chassis pitch of the re-simulated world,
+    # up to the TCM2's inclinometer range, where it saturates (profile.inclinometer_range_deg)
+    limit = ANDROS.inclinometer_range_deg
     errors = [
-        abs(tr["pitch_deg"] - item.line["frame"]["pitch_deg"])
+        abs(max(-limit, min(limit, tr["pitch_deg"])) - item.line["frame"]["pitch_deg"])
         for tr, item in zip(truth, trace.ticks, strict=True)
         if item.line["frame"]["pitch_deg"] is not None
     ]

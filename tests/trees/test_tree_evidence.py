@@ -208,8 +208,8 @@ def test_front_tracks_go_in_line_only_once_the_body_lies_on_the_stair_line():
     at_stage_3 = []
 
     def watch(k):
-        if k.runner.stage == 3 and not at_stage_3:
-            at_stage_3.append(k.robot.truth)
+        if k.stage == 3 and not at_stage_3:
+            at_stage_3.append(k.truth)
 
     r = run_behavior("ascend", params, seed=5, observer=watch)
     assert r["result"] == "SUCCESS", r["reason"]

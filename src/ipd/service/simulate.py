@@ -69,6 +69,11 @@ class SimTick:
         return self.tick.truth
 
     @property
+    def stage(self) -> int | None:
+        """The protocol stage the controller is in after the tick (``None`` with no behaviour)."""
+        return self.tick.result.record.get("stage")
+
+    @property
     def stage_name(self) -> str:
         return self.tick.result.record.get("stage_name") or ""
 
