@@ -10,6 +10,7 @@ import pytest
 from service_harness import IPD_EXE, ServiceProcess, set_behavior, status, wait_for
 
 import jaus_codec as jc
+from ipd.service.trace import read_trace
 
 INIT, READY, STANDBY, SHUTDOWN, FAILURE, EMERGENCY = 0, 1, 2, 3, 4, 5
 
@@ -94,9 +95,17 @@ def test_control_refused_to_a_lower_authority_ocu(tmp_path):
             ocu.close()
     finally:
         assert service.stop() == 0
-    refusals = [e for t in service.ticks() for e in t["events"] if e["event"] == "refused"]
-    assert {r["source"] for r in refusals} >= {"3.1.40.1", "2.1.40.1"}
-    assert all("not in control" in r["reason"] or "authority" in r["reason"] for r in refusals)
+    ticks = service.ticks()
+    refusals = [e for t in ticks for e in t["events"] if e["event"] == "refused"]
+    assert {r["source"] for r in refusals} == {"3.1.40.1"}  # its control request, refused by the tick
+    assert all("authority" in r["reason"] for r in refusals)
+    # The Standbys from OCUs not in control were refused before the tick (NAKed at once): counted
+    # and sampled on the next tick line, or on the end line when none followed.
+    lines = read_trace(service.trace)
+    dropped = [t["inbound_dropped"] for t in lines if t.get("inbound_dropped")]
+    assert sum(d.get("not_in_control", 0) for d in dropped) == 2
+    heads = [bytes.fromhex(s["head"]) for d in dropped for s in d["sample"] if s["why"] == "not_in_control"]
+    assert {str(jc.Address.from_wire(h[8:12])) for h in heads} == {"3.1.40.1", "2.1.40.1"}  # the sources
 
 
 def test_ipd_send_faces(tmp_path):

@@ -33,6 +33,8 @@ DEFAULT_HTTP = "127.0.0.1:8080"
 PAGE_REFRESH_MS = 500
 # Controller counters that mean "a datagram or message was dropped", as the label of ipd_dropped_total.
 DROP_REASONS = ("malformed", "unroutable", "unknown", "unsupported", "errors")
+# Commands the service refuses before the tick (``Controller.screen``): counted as refused.
+UNAUTHORISED = ("not_allowed", "not_in_control")
 
 
 # ------------------------------------------------------------------------------------------- sources
@@ -166,7 +168,7 @@ class ServiceStatus:
         tick = self.service.loop_
         inbox = getattr(self.service.protocol, "inbox", None)
         trace = getattr(self.service, "trace", None)
-        junk = getattr(inbox, "junk", {})  # dropped before the tick (malformed, unroutable)
+        junk = getattr(inbox, "junk", {})  # dropped before the tick (malformed ... not_in_control)
         dropped = {
             reason: int(c.counters.get(reason, 0)) + int(junk.get(reason, 0)) for reason in DROP_REASONS
         }
@@ -182,8 +184,9 @@ class ServiceStatus:
             overruns=s.overruns,
             late_ticks=s.late_ticks,
             datagrams_in=inbox.received if inbox is not None else 0,
-            refused=int(c.counters.get("refused", 0)),
-            not_allowed=int(c.counters.get("not_allowed", 0)),
+            # Refused in the tick, and screened out before it (not allowed, not in control).
+            refused=int(c.counters.get("refused", 0)) + sum(int(junk.get(r, 0)) for r in UNAUTHORISED),
+            not_allowed=int(c.counters.get("not_allowed", 0)) + int(junk.get("not_allowed", 0)),
             dropped=dropped,
             trace_lines_dropped=trace.lines_dropped if trace is not None else 0,
         )

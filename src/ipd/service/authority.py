@@ -64,24 +64,30 @@ class ComponentControl(Generic[A]):
         self.controller: A | None = None
         self.controller_authority = 0
 
-    def request(self, source: A, authority: int) -> ControlDecision[A]:
+    def decide(self, source: A, authority: int) -> ControlDecision[A]:
+        """What a Request Component Control from ``source`` would lead to now; changes nothing (the
+        service screens commands before the tick with it, ``Endpoint.screen``)."""
         if self.controller is None:
             if authority < self.authority:
                 return ControlDecision(
                     False, "confirm", INSUFFICIENT_AUTHORITY, reason="authority below the component's"
                 )
-            self.controller, self.controller_authority = source, authority
             return ControlDecision(True, "confirm", CONTROL_ACCEPTED, reason="granted")
         if source == self.controller:
-            self.controller_authority = authority
             return ControlDecision(True, "confirm", CONTROL_ACCEPTED, reason="re-granted")
         if authority > self.controller_authority:
-            previous = self.controller
-            self.controller, self.controller_authority = source, authority
-            return ControlDecision(True, "confirm", CONTROL_ACCEPTED, preempted=previous, reason="preempted")
+            return ControlDecision(
+                True, "confirm", CONTROL_ACCEPTED, preempted=self.controller, reason="preempted"
+            )
         return ControlDecision(
             False, "reject", reason="controlled by a component of equal or higher authority"
         )
+
+    def request(self, source: A, authority: int) -> ControlDecision[A]:
+        decision = self.decide(source, authority)
+        if decision.granted:
+            self.controller, self.controller_authority = source, authority
+        return decision
 
     def release(self, source: A) -> bool:
         """True when ``source`` held control and has given it up."""

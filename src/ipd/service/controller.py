@@ -47,14 +47,24 @@ from ipd.core.stair_geometry import StairParams
 from ipd.service.access import AllowList
 from ipd.service.behaviours import BEHAVIOURS, WRENCH_PV, running_code
 from ipd.service.discovery import Discovery, DiscoveryConfig, Received
-from ipd.service.endpoint import ACK, ACK_NAK_REQUIRED, NAK, Endpoint, Inbound, Outbound
+from ipd.service.endpoint import ACK, ACK_NAK_REQUIRED, NAK, Endpoint, Inbound, Outbound, Screened
 from ipd.service.lifecycle import Lifecycle
 from ipd.service.node import GLOBAL_POSE_SENSOR, IPD, PRIMITIVE_DRIVER, Node
 from ipd.service.supervisor import RunningBehaviour, Supervisor
 from ipd.service.tick_record import controller_fields
 from jaus_codec import Address
 
-__all__ = ["ACK", "ACK_NAK_REQUIRED", "NAK", "REPORTS", "Controller", "Inbound", "Outbound", "TickResult"]
+__all__ = [
+    "ACK",
+    "ACK_NAK_REQUIRED",
+    "NAK",
+    "REPORTS",
+    "Controller",
+    "Inbound",
+    "Outbound",
+    "Screened",
+    "TickResult",
+]
 
 _POSE_PV_ROLL, _POSE_PV_PITCH, _POSE_PV_YAW, _POSE_PV_ATT_RMS = 1 << 4, 1 << 5, 1 << 6, 1 << 7
 _ATTITUDE_RMS_RAD = math.radians(1.0)  # TCM2-20 on an incline (thesis 2.3.3)
@@ -223,6 +233,21 @@ class Controller:
         if self.node.route(destination) is not None:
             return True
         return self.discovery is not None and self.discovery.answers_for(destination) is not None
+
+    def screen(self, data: bytes, peer: str, framing: str, t: float) -> Screened | None:
+        """What the service drops before the tick, and why: a message that does not decode
+        (``malformed``), is for nothing here (``unroutable``, :meth:`routes`), or is a command the
+        tick would refuse as unauthorised (``not_allowed``, ``not_in_control``:
+        ``Endpoint.screen``, which also gives the NAK to send). None: the tick takes it. Each of
+        these could change nothing but a counter, so the trace keeps counts and a sample of them
+        (docs/trace_format.md) and replay, which never sees them, stays exact."""
+        try:
+            header, message = jc.decode(data)
+        except jc.DecodeError:
+            return Screened("malformed")
+        if not self.routes(header.destination):
+            return Screened("unroutable")
+        return self.endpoint.screen(header, message, data, peer, framing, t)
 
     @property
     def shut_down(self) -> bool:

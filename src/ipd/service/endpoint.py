@@ -68,6 +68,16 @@ class Outbound:
     data: bytes  # a whole JAUS message; the transport adds the framing
 
 
+@dataclass(frozen=True, slots=True)
+class Screened:
+    """A message the service settles before the tick (:meth:`Endpoint.screen`): ``why`` it is
+    dropped (``malformed``, ``unroutable``, ``not_allowed``, ``not_in_control``) and the NAK to
+    send at once, if its header asked for one."""
+
+    why: str
+    reply: Outbound | None = None
+
+
 @dataclass
 class Request:
     """A decoded, routed message and where it came from."""
@@ -115,6 +125,7 @@ class Endpoint:
         self._t = 0.0
         self._sequence = 0
         self._controller_peers: dict[int, tuple[str, str]] = {}  # component -> (peer, framing)
+        self._control_moving = False  # a screened-through message may change who is in control
         self._register_core()
 
     # ------------------------------------------------------------------------------ registration
@@ -154,6 +165,7 @@ class Endpoint:
     def begin(self, t: float) -> None:
         self._t = t
         self.outbox = []
+        self._control_moving = False  # the datagrams screened since the last tick are all here now
 
     def receive(self, inbox: Sequence[Inbound]) -> list[Request]:
         """Decode and route every datagram; apply commands now, in arrival order; return the queries."""
@@ -227,21 +239,12 @@ class Endpoint:
         if handler is None:
             self.refuse(request, "not a command this component accepts")
             return
-        source = request.header.source
-        if (
-            self.allow is not None
-            and not isinstance(request.message, jc.SetEmergency)  # any OCU may stop the robot
-            and not self.allow.permits(request.inbound.peer, source)
-        ):
-            self.counters["not_allowed"] += 1
-            self.refuse(request, f"{request.inbound.peer} ({source}) is not on the allow-list")
-            return
-        control = self.control[request.component]
-        if not control.allows(request.header.source, request.header.command_code):
-            holder = control.controller
-            self.refuse(
-                request, "not in control" + (f" (held by {holder})" if holder else " (take control first)")
-            )
+        gate = self.gate(request.header, request.message, request.inbound.peer, request.component)
+        if gate is not None:
+            why, reason = gate
+            if why == "not_allowed":
+                self.counters["not_allowed"] += 1
+            self.refuse(request, reason)
             return
         try:
             reason = handler(request)
@@ -252,6 +255,71 @@ class Endpoint:
             self.refuse(request, reason)
         else:
             self.accept(request)
+
+    def gate(
+        self, header: Header, message: jc.Message, peer: str, component: int, control_known: bool = True
+    ) -> tuple[str, str] | None:
+        """Why a command would be refused before its handler runs, as (why, reason): ``not_allowed``
+        (``peer`` is off the allow-list; Set Emergency excepted, any OCU may stop the robot) or
+        ``not_in_control`` (``ipd.service.authority``); None when it may run. The one home of both
+        checks, for the tick (:meth:`_command`) and for the service's screen (:meth:`screen`).
+        ``control_known=False``: who is in control may change before the command is applied, so
+        only the allow-list is decided."""
+        source = header.source
+        if (
+            self.allow is not None
+            and not isinstance(message, jc.SetEmergency)
+            and not self.allow.permits(peer, source)
+        ):
+            return "not_allowed", f"{peer} ({source}) is not on the allow-list"
+        control = self.control[component]
+        if control_known and not control.allows(source, header.command_code):
+            holder = control.controller
+            return "not_in_control", "not in control" + (
+                f" (held by {holder})" if holder else " (take control first)"
+            )
+        return None
+
+    def screen(
+        self, header: Header, message: jc.Message, data: bytes, peer: str, framing: str, t: float
+    ) -> Screened | None:
+        """A command the tick would refuse as unauthorised (:meth:`gate`), settled by the service
+        before the tick instead: it would change nothing but counters and send only its NAK, and a
+        record each would let a flood of them fill the trace. Refused here exactly as the tick
+        would refuse it (``last_refusal`` says why; the NAK echoes it at once, with its own sequence
+        number, since the node's numbering is the tick's); None for every other message.
+
+        Exact because nothing but the tick changes who is in control, and the tick takes the queued
+        datagrams in arrival order: once a message that may change it (a Request Component Control
+        that would be granted, a Release from the controller) has gone through, control is no
+        longer decided here until the next tick has applied it (:meth:`begin`)."""
+        if type(message) in self.node_messages or isinstance(message, jc.Unknown):
+            return None
+        component = self.node.route(header.destination)
+        if component is None or header.command_code >= FIRST_QUERY_CODE or type(message) not in self.commands:
+            return None
+        gate = self.gate(header, message, peer, component, control_known=not self._control_moving)
+        if gate is None:
+            self._control_moving = self._control_moving or self._moves_control(header, message, component)
+            return None
+        why, reason = gate
+        self._note_refusal(message, header.source, component, reason, t)
+        if header.ack_nak != ACK_NAK_REQUIRED:
+            return Screened(why)
+        nak = jc.encode(
+            self._echo(header, data),
+            sequence_number=header.sequence_number,
+            destination=header.source,
+            source=self.node.address(component),
+            ack_nak=NAK,
+        )
+        return Screened(why, Outbound(peer, framing, nak))
+
+    def _moves_control(self, header: Header, message: jc.Message, component: int) -> bool:
+        control = self.control[component]
+        if isinstance(message, jc.RequestComponentControl):
+            return control.decide(header.source, message.authority_code).granted
+        return isinstance(message, jc.ReleaseComponentControl) and control.controller == header.source
 
     def _query(self, request: Request) -> None:
         name = type(request.message).__name__
@@ -279,21 +347,34 @@ class Endpoint:
 
     def refuse(self, request: Request, reason: str) -> None:
         self.counters["refused"] += 1
-        refusal = {
-            "message": type(request.message).__name__,
-            "source": str(request.header.source),
-            "component": request.component,
-            "reason": reason,
-        }
-        self.last_refusal = {**refusal, "t": self._t}
+        refusal = self._note_refusal(
+            request.message, request.header.source, request.component, reason, self._t
+        )
         self.event("refused", **refusal)
         self._ack(request, NAK)
 
+    def _note_refusal(
+        self, message: jc.Message, source: Address, component: int, reason: str, t: float
+    ) -> dict[str, Any]:
+        refusal = {
+            "message": type(message).__name__,
+            "source": str(source),
+            "component": component,
+            "reason": reason,
+        }
+        self.last_refusal = {**refusal, "t": t}
+        return refusal
+
     def _ack(self, request: Request, code: int) -> None:
-        """Echo the command as received, its data bytes not re-encoded, with ACK (3) or NAK (2)."""
+        """Echo the command as received with ACK (3) or NAK (2)."""
         if request.header.ack_nak == ACK_NAK_REQUIRED:
-            received = jc.Unknown(request.header.command_code, request.inbound.data[jc.HEADER_SIZE :])
-            self.send(request, received, ack_nak=code)
+            self.send(request, self._echo(request.header, request.inbound.data), ack_nak=code)
+
+    @staticmethod
+    def _echo(header: Header, data: bytes) -> jc.Message:
+        """The command as received, its data bytes not re-encoded (a re-encode would move a
+        negative scaled value by one LSB)."""
+        return jc.Unknown(header.command_code, data[jc.HEADER_SIZE :])
 
     # ------------------------------------------------------------------------------------- sending
     def send(self, request: Request, message: jc.Message, ack_nak: int = 0) -> None:

@@ -29,10 +29,9 @@ from typing import IO, Any
 
 import structlog
 
-import jaus_codec as jc
 from ipd.core.frames import STOP
 from ipd.hardware.base import Hardware
-from ipd.service.controller import Controller, Inbound, Outbound
+from ipd.service.controller import Controller, Inbound, Outbound, Screened
 from ipd.service.tickloop import TickLoop, TickStats
 from ipd.service.trace import TraceWriter, command_to_json
 from jaus_codec import DecodeError
@@ -158,12 +157,14 @@ def parse_peer(peer: str) -> tuple[str, int]:
 class DatagramQueue:
     """What the UDP side fills and the tick drains; bounded, overflow counted.
 
-    With ``route`` (the node's router), a datagram that cannot be decoded (malformed) or is for no
-    component of this node (unroutable) is dropped here, before the tick: it could change nothing
-    but a counter, and one trace record each would let a flood of garbage fill the disk and rotate
-    the start of a recording away. It is counted (``junk``), and the tick line says how many and
-    keeps a bounded sample (:meth:`annotate`): the first ``SAMPLE_BYTES`` of the first
-    ``SAMPLE_PER_S`` of each second. The log says so at most once a second, with the counts."""
+    With ``screen`` (the controller's, ``Controller.screen``), a datagram that cannot be decoded
+    (malformed), is for no component of this node (unroutable) or is a command the tick would
+    refuse as unauthorised (not_allowed, not_in_control; its NAK is sent at once) is dropped here,
+    before the tick: it could change nothing but a counter, and one trace record each would let a
+    flood fill the disk and rotate the start of a recording away. It is counted (``junk``), and the
+    tick line says how many and keeps a bounded sample (:meth:`annotate`): the first
+    ``SAMPLE_BYTES`` of the first ``SAMPLE_PER_S`` of each second. The log says so at most once a
+    second, with the counts."""
 
     SAMPLE_PER_S = 8
     SAMPLE_BYTES = 16  # a JAUS header (16 bytes, RA 3.3) and no more
@@ -172,11 +173,11 @@ class DatagramQueue:
         self,
         clock: Callable[[], float],
         limit: int = QUEUE_LIMIT,
-        route: Callable[[Any], Any] | None = None,
+        screen: Callable[[bytes, str, str, float], Screened | None] | None = None,
     ) -> None:
         self.clock = clock
         self.limit = limit
-        self.route = route
+        self.screen = screen
         self.items: deque[Inbound] = deque()
         self.overflow = 0
         self.received = 0
@@ -188,33 +189,29 @@ class DatagramQueue:
         self._logged: Counter[str] = Counter()  # since the last log line
         self._log_second: int | None = None
 
-    def put(self, datagram: bytes, addr: Any) -> None:
+    def put(self, datagram: bytes, addr: Any) -> list[Outbound]:
+        """Queue a datagram's messages for the next tick; returns the replies to send now (the
+        NAKs of screened commands that asked for one)."""
         self.received += 1
         if len(self.items) >= self.limit:
             self.overflow += 1
-            return
+            return []
         try:
             framing, messages = jf.unwrap_all(datagram)
         except DecodeError:  # bad framing: malformed (dropped below), or for the controller to drop
             framing, messages = jf.Framing.RAW, [bytes(datagram)]
-        t, peer = self.clock(), peer_text(addr)
+        t, peer, replies = self.clock(), peer_text(addr), []
         for data in messages:
-            why = self._junk(data) if self.route is not None else None
-            if why is not None:
-                self._drop(why, str(framing), data, addr)
+            verdict = self.screen(data, peer, str(framing), t) if self.screen is not None else None
+            if verdict is None:
+                self.items.append(Inbound(t, data, peer, str(framing)))
                 continue
-            self.items.append(Inbound(t, data, peer, str(framing)))
+            self._drop(verdict.why, t, peer, data)
+            if verdict.reply is not None:
+                replies.append(verdict.reply)
+        return replies
 
-    def _junk(self, data: bytes) -> str | None:
-        try:
-            header, _ = jc.decode(data)
-        except jc.DecodeError:
-            return "malformed"
-        assert self.route is not None
-        return None if self.route(header.destination) else "unroutable"
-
-    def _drop(self, why: str, framing: str, data: bytes, addr: Any) -> None:
-        t = self.clock()
+    def _drop(self, why: str, t: float, peer: str, data: bytes) -> None:
         self.junk[why] += 1
         self._tick_junk[why] += 1
         second = int(t)
@@ -223,16 +220,14 @@ class DatagramQueue:
         if self._sampled < self.SAMPLE_PER_S:
             self._sampled += 1
             head = data[: self.SAMPLE_BYTES].hex()
-            self._sample.append(
-                {"t": t, "peer": peer_text(addr), "why": why, "bytes": len(data), "head": head}
-            )
+            self._sample.append({"t": t, "peer": peer, "why": why, "bytes": len(data), "head": head})
         self._logged[why] += 1
         if second != self._log_second:
             self._log_second = second
             structlog.get_logger("ipd").warning(
                 "datagrams_dropped",
                 **dict(self._logged),
-                note="malformed/unroutable, counted; at most one line a second",
+                note="malformed, unroutable or unauthorised, counted; at most one line a second",
             )
             self._logged.clear()
 
@@ -260,7 +255,8 @@ class JausProtocol(asyncio.DatagramProtocol):
         self.transport = transport  # type: ignore[assignment]
 
     def datagram_received(self, data: bytes, addr: Any) -> None:
-        self.inbox.put(data, addr)
+        for reply in self.inbox.put(data, addr):
+            self.send(reply)
 
     def error_received(self, exc: Exception) -> None:  # e.g. ICMP port unreachable from a gone OCU
         self.send_errors += 1
@@ -414,7 +410,7 @@ class Service:
         self.loop_ = tick
         http = await self.http.start() if self.http is not None else None
         observed = {o.name: await o.start() for o in self.observers}
-        inbox = self.inbox = DatagramQueue(tick.now, route=self.controller.routes)
+        inbox = self.inbox = DatagramQueue(tick.now, screen=self.controller.screen)
         tick.drain = inbox.drain
         try:
             transport, protocol = await loop.create_datagram_endpoint(
