@@ -342,28 +342,98 @@ def test_a_udp_flood_of_garbage_is_counted_not_recorded_one_by_one(tmp_path):
     assert done.returncode == 0 and json.loads(done.stdout)["identical"] is True
 
 
-def test_refused_commands_in_a_flood_are_logged_rate_limited(tmp_path):
+def test_a_udp_flood_of_unauthorised_commands_is_nakd_counted_not_recorded_one_by_one(tmp_path):
     import socket
+    import time
 
     import jaus_codec as jc
+    from jaus_codec import framing as jf
 
-    service = Service(tmp_path / "t.jsonl", tmp_path / "service.log")
+    trace = tmp_path / "flood.jsonl"
+    service = Service(trace, tmp_path / "service.log")
+    intruder = jc.Address(3, 1, 40, 1)  # an OCU that never took control
+    commands = [
+        jc.encode(message, destination=jc.Address(1, 1, 99, 1), source=intruder, ack_nak=1)
+        for message in (jc.Standby(), jc.Shutdown(), jc.SetBehavior(behavior=2, presence_vector=0))
+    ]
+    sent, naks = 0, 0
     try:
-        _climb(service)  # the first OCU is in control; a second one's commands are refused
-        standby = jc.encode(
-            jc.Standby(), destination=jc.Address(1, 1, 99, 1), source=jc.Address(3, 1, 40, 1), ack_nak=1
-        )
+        _climb(service)  # the first OCU is in control
         with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
-            for _ in range(3_000):
-                sock.sendto(standby, service.to)
-        wait_for(lambda: service.status_page()["counters"].get("refused", 0) > 100, "refusals")
+            sock.setblocking(False)
+            start = time.perf_counter()
+            for i in range(20_000):
+                sock.sendto(commands[i % len(commands)], service.to)
+                sent += 1
+            elapsed = time.perf_counter() - start
+            wait_for(
+                lambda: service.status_page()["counters"].get("not_in_control_before_tick", 0) > 0, "refusals"
+            )
+            with contextlib.suppress(BlockingIOError):
+                while True:
+                    _, (reply,) = jf.unwrap_all(sock.recv(2048))  # in the framing sent: raw
+                    header, _ = jc.decode(reply)
+                    assert header.ack_nak == 2 and header.source == jc.Address(1, 1, 99, 1)
+                    naks += 1
+        result = wait_for(lambda: service.status_page()["last_result"], "the climb's result")
+        assert result["result"] == "SUCCESS" and result["steps"] == 12  # the flood stopped nothing
+        refusal = service.status_page()["last_refusal"]
+        assert refusal["source"] == str(intruder) and refusal["reason"].startswith(
+            "not in control (held by 2.1"
+        )
     finally:
         assert service.stop() == 0
+    assert naks > 0  # the intruder hears its NAKs (its socket buffer holds only some)
+    stopped = next(x for x in service.log_lines() if x["event"] == "stopped")
+    refused = stopped["dropped_before_tick"]["not_in_control"]
+    assert 0 < refused <= sent - stopped["queue_overflow"]  # the kernel may drop more, uncounted
+    every = list(read_trace(trace))
+    ticks = [line for line in every if line["kind"] == "tick"]
+    noted = [line["inbound_dropped"] for line in every if "inbound_dropped" in line]  # the end line too
+    assert sum(n.get("not_in_control", 0) for n in noted) == refused
+    # None of them is a record of its own: not an inbound datagram, not a refused event, not a NAK.
+    assert not any(bytes.fromhex(i["hex"]) in commands for line in ticks for i in line["inbound"])
+    assert not any(e.get("source") == str(intruder) for line in ticks for e in line["events"])
+    assert sum(len(line["outbound"]) for line in ticks) < len(ticks) * 4  # reports, no NAK each
+    samples = [s for n in noted for s in n["sample"]]
+    seconds = {int(s["t"]) for s in samples}
+    assert len(samples) <= 8 * len(seconds) and {s["why"] for s in samples} == {"not_in_control"}
+    noted_bytes = sum(len(json.dumps(n, separators=(",", ":"))) for n in noted)
+    assert noted_bytes <= 60 * len(noted) + 200 * len(samples)
+    flood_bytes = refused * len(commands[0])
+    rate = sent * len(commands[0]) / elapsed
+    print(
+        f"unauthorised flood: {sent} sent at ~{sent / elapsed:.0f}/s ({rate:.0f} B/s),"
+        f" {refused} refused before the tick over {len(seconds)} s of controller time ({flood_bytes} B);"
+        f" {noted_bytes} B kept for them in the trace; trace {trace.stat().st_size} B for {len(ticks)} ticks"
+    )
     log = service.log_lines()
-    refused = [x for x in log if x["event"] == "refused"]
-    suppressed = [x for x in log if x["event"] == "suppressed" and x["kind"] == "refused"]
-    assert suppressed and len(refused) + sum(x["suppressed"] for x in suppressed) >= 100
-    assert len(refused) <= 10 * (len(suppressed) + 1)  # ten a second at most, the rest summed
+    assert not any(x["event"] == "refused" and x.get("source") == str(intruder) for x in log)
+    notes = [x for x in log if x["event"] == "datagrams_dropped"]
+    assert 1 <= len(notes) <= len(seconds) + 1  # at most one line a second, with the counts
+    assert len(log) < 2_000
+    done = ipd("replay", str(trace), "--json")
+    assert done.returncode == 0 and json.loads(done.stdout)["identical"] is True
+
+
+def test_refused_commands_in_the_tick_are_logged_rate_limited():
+    """The refusals the tick still makes (bad parameters, a wrong state) are logged at most ten a
+    second, the rest summed in one ``suppressed`` line (the trace keeps every one)."""
+    import io
+
+    from ipd.service.server import EventLog, configure_logging
+
+    stream = io.StringIO()
+    writer = configure_logging(stream)
+    log = EventLog()
+    for k in range(100):  # four seconds of controller time, 25 refusals a second
+        log({"event": "refused", "t": k / 25, "message": "SetBehavior", "reason": "stairs out of range"})
+    log.flush()
+    writer.close()
+    lines = [json.loads(x) for x in stream.getvalue().splitlines()]
+    refused = [x for x in lines if x["event"] == "refused"]
+    suppressed = [x for x in lines if x["event"] == "suppressed"]
+    assert len(refused) == 4 * 10 and [x["suppressed"] for x in suppressed] == [15] * 4
 
 
 def test_rotation_that_deletes_the_head_says_so_and_replay_refuses_in_one_line(tmp_path):
