@@ -5,7 +5,8 @@ from __future__ import annotations
 import pytest
 
 from ipd.core.profile import ANDROS
-from ipd.service.config import ConfigError, load_config, parse_host_port
+from ipd.service.config import ConfigError, load_config
+from ipd.service.hostport import parse_host_port
 
 GOOD = """
 profile = "andros"

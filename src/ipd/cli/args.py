@@ -123,7 +123,7 @@ def port(text: str) -> int:
 
 def host_port(text: str) -> tuple[str, int]:
     """``HOST:PORT`` (IPv6 as ``[::1]:PORT``)."""
-    from ipd.service.config import parse_host_port
+    from ipd.service.hostport import parse_host_port
 
     try:
         return parse_host_port(text)

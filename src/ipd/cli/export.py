@@ -83,7 +83,7 @@ FOXGLOVE_HELP = "serve the live channels over the Foxglove WebSocket protocol he
 
 
 def _bind(spec: str) -> tuple[str, int]:
-    from ipd.service.config import parse_host_port
+    from ipd.service.hostport import parse_host_port
 
     try:
         import websockets  # noqa: F401

@@ -47,7 +47,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from ipd.ocu.client import OcuClient
     from ipd.ocu.console import JausLink, OcuApp
-    from ipd.service.config import parse_host_port
+    from ipd.service.hostport import parse_host_port
     from ipd.service.node import parse_address
 
     try:

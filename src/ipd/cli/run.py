@@ -20,7 +20,8 @@ from typing import Any
 from ipd.cli import UsageError
 from ipd.cli import args as kinds
 from ipd.cli.args import TRACE_FORMATS, output_file
-from ipd.service.config import ConfigError, ServiceConfig, load_config, parse_host_port
+from ipd.service.config import ConfigError, ServiceConfig, load_config
+from ipd.service.hostport import parse_host_port
 
 DEFAULT_STAIRS = "7,11,12,0"
 # A part must hold its header, a repeat of the running tree and some ticks: a tick line is about

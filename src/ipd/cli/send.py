@@ -105,7 +105,7 @@ def _print(obj: dict[str, Any]) -> None:
 
 def run(args: argparse.Namespace) -> int:
     import jaus_codec as jc
-    from ipd.service.config import parse_host_port
+    from ipd.service.hostport import parse_host_port
     from ipd.service.node import parse_address
 
     try:
@@ -223,7 +223,7 @@ def refusal_reason(
     or its last refusal is of another message or another OCU."""
     import urllib.request
 
-    from ipd.service.config import parse_host_port
+    from ipd.service.hostport import parse_host_port
 
     try:
         with urllib.request.urlopen(url, timeout=2.0) as reply:

@@ -33,6 +33,7 @@ import structlog
 from ipd.core.profile import ANDROS, PlatformProfile
 from ipd.observe.foxglove_channels import CHANNELS, STAIRS, TREE, Channel, ChannelMapper, encode, time_ns
 from ipd.observe.status_http import PAGE_REFRESH_MS, StatusBindError
+from ipd.service.hostport import host_port_text
 
 SUBPROTOCOL = "foxglove.websocket.v1"
 MESSAGE_DATA = 0x01  # binary opcode of Message Data (ws-protocol spec)
@@ -136,7 +137,7 @@ class FoxgloveServer:
             ) from None
         sock = next(iter(self._server.sockets))
         host, port = sock.getsockname()[:2]
-        self.bound = f"[{host}]:{port}" if ":" in host else f"{host}:{port}"
+        self.bound = host_port_text(host, port)
         self._pump = asyncio.get_running_loop().create_task(self._run_pump())
         if self.log_bound:  # the service's JSON log; ``ipd sim`` says it on stderr itself
             structlog.get_logger("ipd").info("foxglove", bind=self.bound, url=f"ws://{self.bound}")

@@ -28,6 +28,7 @@ from prometheus_client.core import CounterMetricFamily, GaugeMetricFamily, Histo
 
 from ipd.observe.dot import GraphvizMissing, legend_title, render, tree_dot
 from ipd.service.behaviours import display_name
+from ipd.service.hostport import host_port_text
 
 DEFAULT_HTTP = "127.0.0.1:8080"
 PAGE_REFRESH_MS = 500
@@ -376,7 +377,7 @@ class StatusServer:
         self._runner = runner
         addresses = runner.addresses
         host, port = addresses[0][:2] if addresses else (self.host, self.port)
-        self.bound = f"[{host}]:{port}" if ":" in host else f"{host}:{port}"
+        self.bound = host_port_text(host, port)
         log.info("status_http", bind=self.bound)
         return self.bound
 

@@ -14,6 +14,7 @@ import ipaddress
 from collections.abc import Iterable
 from dataclasses import dataclass
 
+from ipd.service.hostport import parse_host_port
 from jaus_codec import Address
 
 Network = ipaddress.IPv4Network | ipaddress.IPv6Network
@@ -27,9 +28,8 @@ class AllowList:
     def permits(self, peer: str, source: Address) -> bool:
         """True when a datagram from ``peer`` ("host:port") with header source ``source`` may command."""
         if self.networks:
-            host = peer.rpartition(":")[0].strip("[]")
             try:
-                ip = ipaddress.ip_address(host)
+                ip = ipaddress.ip_address(parse_host_port(peer)[0])
             except ValueError:
                 return False
             if not any(ip in net for net in self.networks if net.version == ip.version):

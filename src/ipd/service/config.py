@@ -38,6 +38,7 @@ from typing import Any
 from ipd.core.profile import PROFILES, PlatformProfile
 from ipd.service.access import AllowList
 from ipd.service.discovery import DEFAULT_COMPONENT_NAMES, NODE_MANAGER, Identity, Peer, parse_peers
+from ipd.service.hostport import parse_host_port
 from ipd.service.node import GLOBAL_POSE_SENSOR, IPD, PRIMITIVE_DRIVER
 
 DEFAULT_BIND = "127.0.0.1:3794"
@@ -90,20 +91,6 @@ ROLES = {
     "ipd": IPD,
 }
 _TRACE = {"path", "max_bytes"}
-
-
-def parse_host_port(text: str) -> tuple[str, int]:
-    """``HOST:PORT`` -> (host, port); raises ValueError with a one-line reason."""
-    host, sep, port = text.rpartition(":")
-    if not sep or not host:
-        raise ValueError(f"expected HOST:PORT, got {text!r}")
-    try:
-        number = int(port)
-    except ValueError:
-        raise ValueError(f"port {port!r} is not a number in {text!r}") from None
-    if not 0 <= number <= 65535:
-        raise ValueError(f"port {number} is out of range 0..65535 in {text!r}")
-    return host.strip("[]"), number
 
 
 def _table(data: dict[str, Any], key: str, allowed: set[str], where: str) -> dict[str, Any]:

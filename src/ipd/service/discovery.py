@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import jaus_codec as jc
+from ipd.service.hostport import host_port_text, parse_host_port
 from ipd.service.node import BROADCAST, GLOBAL_POSE_SENSOR, IPD, PRIMITIVE_DRIVER, Node
 from jaus_codec import Address, Header
 from jaus_codec.dynamic import (
@@ -199,7 +200,7 @@ class Peer:
 
     @property
     def text(self) -> str:
-        return f"[{self.host}]:{self.port}" if ":" in self.host else f"{self.host}:{self.port}"
+        return host_port_text(self.host, self.port)
 
     @classmethod
     def parse(cls, text: str) -> Peer:
@@ -208,16 +209,8 @@ class Peer:
             framing, _, text = text.partition("://")
             if framing not in _FRAMINGS:
                 raise ValueError(f"peer framing must be one of {', '.join(_FRAMINGS)}, got {framing!r}")
-        host, sep, port = text.rpartition(":")
-        if not sep or not host:
-            raise ValueError(f"expected HOST:PORT, got {text!r}")
-        try:
-            number = int(port)
-        except ValueError:
-            raise ValueError(f"port must be a number in {text!r}") from None
-        if not 0 < number <= 65535:
-            raise ValueError(f"port out of range in {text!r}")
-        return cls(host.strip("[]"), number, framing)
+        host, port = parse_host_port(text, lowest_port=1)  # a peer listens on a port of its own
+        return cls(host, port, framing)
 
 
 @dataclass(frozen=True)

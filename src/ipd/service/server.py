@@ -32,6 +32,7 @@ import structlog
 from ipd.core.frames import STOP
 from ipd.hardware.base import Hardware
 from ipd.service.controller import Controller, Inbound, Outbound, Screened
+from ipd.service.hostport import host_port_text, parse_host_port
 from ipd.service.tickloop import TickLoop, TickStats
 from ipd.service.trace import TraceWriter, command_to_json
 from jaus_codec import DecodeError
@@ -145,13 +146,8 @@ class EventLog:
 
 # ------------------------------------------------------------------------------------ the datagrams
 def peer_text(addr: Any) -> str:
-    host, port = addr[0], addr[1]
-    return f"[{host}]:{port}" if ":" in host else f"{host}:{port}"
-
-
-def parse_peer(peer: str) -> tuple[str, int]:
-    host, _, port = peer.rpartition(":")
-    return host.strip("[]"), int(port)
+    """A socket address as the controller's ``peer``: ``HOST:PORT``."""
+    return host_port_text(addr[0], addr[1])
 
 
 class DatagramQueue:
@@ -266,7 +262,7 @@ class JausProtocol(asyncio.DatagramProtocol):
             return
         try:
             datagram = jf.wrap(out.data, out.framing)
-            self.transport.sendto(datagram, parse_peer(out.peer))
+            self.transport.sendto(datagram, parse_host_port(out.peer))
         except (OSError, ValueError):
             self.send_errors += 1
 
