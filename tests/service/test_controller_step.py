@@ -13,6 +13,7 @@ from ipd.core.frames import STOP
 from ipd.core.profile import ANDROS
 from ipd.core.stair_geometry import StairParams
 from ipd.hardware.sim import SimulatedRobot
+from ipd.service.behaviours import BY_KIND, read_secondary_status
 from ipd.service.controller import Controller, Inbound
 
 OCU = jc.Address(2, 1, 40, 1)
@@ -220,6 +221,26 @@ def test_emergency_stops_on_the_tick_that_applies_it():
     assert r.command == STOP and b.c.state == "Emergency"
     assert any(e["event"] == "halted" for e in r.record["events"])
     assert b.tick().command == STOP
+
+
+@pytest.mark.parametrize("status_outcome", [True, False])
+def test_report_component_status_says_how_the_last_behaviour_ended(status_outcome):
+    """Second byte of the secondary status code: the outcome once idle (RA 3.3 leaves the field to
+    the component); without ``status_outcome`` (traces recorded before it) the running code alone."""
+    b = Bench()
+    b.c = Controller(status_outcome=status_outcome)
+    b.tick()
+    b.control()
+
+    def secondary():
+        (reply,) = [m for h, m in replies(b.tick(datagram(jc.QueryComponentStatus(), ack=0)))]
+        return read_secondary_status(reply.secondary_status_code)
+
+    assert secondary() == (0, None)  # nothing has ended yet
+    b.tick(datagram(set_behavior(1)))
+    assert secondary() == (BY_KIND["Behavior1"].running_code, None)  # running
+    b.tick(datagram(jc.SetEmergency(emergency_code=1)))
+    assert secondary() == (0, "EMERGENCY" if status_outcome else None)
 
 
 def test_stale_sensor_fails_within_the_tick_and_reset_recovers():

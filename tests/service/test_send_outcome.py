@@ -10,6 +10,8 @@ import subprocess
 from service_harness import IPD_EXE, wait_for
 from test_trace_safety import Service
 
+from ipd.service.behaviours import IDLE_CODE, read_secondary_status
+
 
 def _send(service: Service, *args: str) -> tuple[int, dict]:
     to = f"{service.to[0]}:{service.to[1]}"
@@ -36,6 +38,10 @@ def test_send_prints_the_reason_and_status_the_outcome(tmp_path):
         assert code == 0 and reply["accepted"]
         outcome = wait_for(lambda: service.status_page()["last_outcome"], "the outcome")
         assert outcome["result"] == "EMERGENCY" and outcome["behaviour"] == "Behavior1"
+        # Over JAUS: Report Component Status, the outcome in the secondary code's second byte.
+        code, reply = _send(service, "query-status")
+        assert code == 0 and reply["fields"]["primary_status_code"] == 5  # Emergency
+        assert read_secondary_status(reply["fields"]["secondary_status_code"]) == (IDLE_CODE, "EMERGENCY")
         code, reply = _send(service, "set-behavior", "1", "--rise", "7", "--run", "11", "--steps", "12",
                             "--heading", "0")  # fmt: skip
         assert code == 1 and "Emergency" in reply["reason"]  # refused in Emergency, and says so

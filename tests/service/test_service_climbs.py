@@ -10,6 +10,7 @@ import pytest
 from service_harness import IPD_EXE, ServiceProcess, behaviour_report, set_behavior, status, wait_for
 
 import jaus_codec as jc
+from ipd.service.behaviours import IDLE_CODE, read_secondary_status
 
 pytestmark = pytest.mark.slow
 
@@ -46,7 +47,8 @@ def test_ascent_commanded_by_jaus_with_progress_reports(tmp_path):
                 reports.append(report["fields"])
                 if reports[-1]["presence_vector"] == 0 and len(reports) > 2:
                     break
-            assert status(ocu) == (1, 0)  # Ready, idle again
+            primary, secondary = status(ocu)  # Ready, idle again, and how the climb ended
+            assert primary == 1 and read_secondary_status(secondary) == (IDLE_CODE, "SUCCESS")
     finally:
         assert service.stop() == 0
     running = [r for r in reports if r["presence_vector"]]
@@ -99,7 +101,8 @@ def test_descent_commanded_with_ipd_send(tmp_path):
                 return report["presence_vector"] == 0 and len(seen) > 1
 
             wait_for(finished, "the descent to finish")
-            assert status(ocu) == (1, 0)
+            primary, secondary = status(ocu)
+            assert primary == 1 and read_secondary_status(secondary) == (IDLE_CODE, "SUCCESS")
     finally:
         assert service.stop() == 0
     running = [r for r in seen if r["presence_vector"]]

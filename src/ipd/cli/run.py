@@ -126,6 +126,7 @@ def _real_hardware(config: ServiceConfig) -> Any:
 
 def run(args: argparse.Namespace) -> int:
     from ipd.core.profile import ANDROS
+    from ipd.service.closed_loop import trace_header
     from ipd.service.controller import Controller
     from ipd.service.discovery import DiscoveryConfig, Identity, parse_peers
     from ipd.service.node import IPD
@@ -229,16 +230,15 @@ def run(args: argparse.Namespace) -> int:
         try:
             trace = TraceWriter(
                 record,
-                header={
-                    "profile": profile.name,
-                    "tick_s": profile.tick_s,
-                    "address": str(address),
-                    "controller": args.controller,
-                    "virtual_time": config is None,
-                    "discovery": discovery.to_json(),
+                header=trace_header(
+                    profile,
+                    args.controller,
+                    address,
+                    virtual_time=config is None,
+                    discovery=discovery.to_json(),
                     **({"allow": allow.to_json()} if allow is not None else {}),
                     **world,
-                },
+                ),
                 max_bytes=max_bytes,
                 overwrite=args.overwrite,
                 deferred=True,  # opened by the service once its sockets are bound

@@ -246,6 +246,7 @@ def controller_for(header: dict[str, Any]) -> Controller:
         authority=int(header.get("authority", 0)),
         discovery=discovery,
         allow=allow,
+        status_outcome=bool(header.get("status_outcome", False)),  # absent: recorded before it
     )
 
 

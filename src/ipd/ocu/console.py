@@ -41,6 +41,7 @@ from ipd.service.behaviours import (
     FRONT_AUX,
     IDLE_CODE,
     REAR_AUX,
+    read_secondary_status,
     set_aux_message,
     set_behavior_message,
     wrench_message,
@@ -73,6 +74,7 @@ class Telemetry:
 
     state: str | None = None
     running: str | None = None
+    last_outcome: str | None = None  # how the last behaviour ended (Report Component Status)
     step_count: int | None = None
     stage: int | None = None
     stage_name: str | None = None
@@ -115,7 +117,8 @@ class JausLink:
         try:
             with self._lock:
                 status = ocu.query(jc.QueryComponentStatus(), IPD, jc.ReportComponentStatus)["fields"]
-                code, secondary = status["primary_status_code"], status.get("secondary_status_code", 0)
+                code = status["primary_status_code"]
+                secondary, out.last_outcome = read_secondary_status(status.get("secondary_status_code", 0))
                 out.state = STATE_NAMES.get(code, f"status {code}")
                 out.running = RUNNING_NAMES.get(secondary, f"code {secondary}") if code == READY else None
                 behaviour = BY_RUNNING_CODE.get(secondary) if code == READY else None
@@ -381,7 +384,8 @@ class OcuApp(App[int]):
         self.query_one("#state", Static).update(f"state: {state}")
         stage = f", stage {t.stage}" if t.stage is not None else ""
         stage += f": {t.stage_name}" if t.stage_name else ""
-        self.query_one("#behaviour", Static).update(f"behaviour: {t.running or '-'}{stage}")
+        ended = f" (last: {t.last_outcome})" if t.last_outcome and t.running == "idle" else ""
+        self.query_one("#behaviour", Static).update(f"behaviour: {t.running or '-'}{stage}{ended}")
         self.query_one("#steps", Static).update(
             f"steps counted: {'-' if t.step_count is None else t.step_count}"
         )

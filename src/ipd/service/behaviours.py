@@ -92,6 +92,26 @@ def running_code(kind: str | None) -> int:
     return IDLE_CODE if kind is None else BY_KIND[kind].running_code
 
 
+# How the last behaviour ended, in the second byte of Report Component Status's secondary status
+# code (a 32-bit field whose meaning RA 3.3 leaves to the component): 0 while one runs or before
+# any has ended. The low byte stays the running code.
+OUTCOME_CODES = {"SUCCESS": 1, "FAILURE": 2, "EMERGENCY": 3, "STOPPED": 4}
+BY_OUTCOME_CODE = {code: result for result, code in OUTCOME_CODES.items()}
+OUTCOME_SHIFT = 8
+
+
+def secondary_status(kind: str | None, last_outcome: dict[str, Any] | None) -> int:
+    """The secondary status code: the running code, and once idle the last behaviour's outcome."""
+    if kind is not None or last_outcome is None:
+        return running_code(kind)
+    return IDLE_CODE | OUTCOME_CODES.get(str(last_outcome.get("result")), 0) << OUTCOME_SHIFT
+
+
+def read_secondary_status(code: int) -> tuple[int, str | None]:
+    """(running code, last outcome or None) from a secondary status code."""
+    return code & 0xFF, BY_OUTCOME_CODE.get(code >> OUTCOME_SHIFT & 0xFF)
+
+
 def display_name(kind: str | None) -> str | None:
     return None if kind is None else BY_KIND[kind].name
 

@@ -132,6 +132,7 @@ def trace_header(
         "address": str(address or Address(1, 1, IPD, 1)),
         "controller": controller,
         "virtual_time": True,
+        "status_outcome": True,  # Report Component Status carries the last outcome (Controller)
         **world,
     }
 

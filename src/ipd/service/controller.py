@@ -45,7 +45,7 @@ from ipd.core.perception import Perception, Percepts, drive_sign
 from ipd.core.profile import ANDROS, PlatformProfile
 from ipd.core.stair_geometry import StairParams
 from ipd.service.access import AllowList
-from ipd.service.behaviours import BEHAVIOURS, WRENCH_PV, running_code
+from ipd.service.behaviours import BEHAVIOURS, WRENCH_PV, running_code, secondary_status
 from ipd.service.discovery import Discovery, DiscoveryConfig, Received
 from ipd.service.endpoint import ACK, ACK_NAK_REQUIRED, NAK, Endpoint, Inbound, Outbound, Screened
 from ipd.service.lifecycle import Lifecycle
@@ -109,8 +109,13 @@ class Controller:
         authority: int = 0,
         discovery: DiscoveryConfig | None = None,
         allow: AllowList | None = None,
+        status_outcome: bool = True,
     ) -> None:
+        """``status_outcome``: Report Component Status carries the last behaviour's outcome
+        (``ipd.service.behaviours.secondary_status``); False replays traces recorded before it
+        (their header lacks ``status_outcome``)."""
         address = address or Address(1, 1, IPD, 1)
+        self.status_outcome = status_outcome
         self.profile = profile
         self.node = Node(address.subsystem, address.node, address.instance)
         self.halt_controller = halt_controller
@@ -299,9 +304,12 @@ class Controller:
 
     # ------------------------------------------------------------------------------------- reports
     def _report_status(self, component: int, presence_vector: int | None) -> jc.Message:
+        running = self.lifecycle.running
+        secondary = (
+            secondary_status(running, self.last_outcome) if self.status_outcome else running_code(running)
+        )
         return jc.ReportComponentStatus(
-            primary_status_code=self.lifecycle.status_code,
-            secondary_status_code=running_code(self.lifecycle.running),
+            primary_status_code=self.lifecycle.status_code, secondary_status_code=secondary
         )
 
     def _report_wrench(self, component: int, presence_vector: int | None) -> jc.Message:
