@@ -407,10 +407,10 @@ def convert_trace(trace: Trace, output: str | os.PathLike[str], *, overwrite: bo
     tick on; from then the recorded frames are what the old decisions made the world give, so the
     new trace is an open-loop re-execution, not a new run. The first tick whose command differs is
     returned (and named in the new header, ``converted_from``)."""
-    controller = controller_for(trace.header)
     source = recorded_revision(trace.header)
     header = {k: v for k, v in trace.header.items() if k not in ("version", "kind", "part", "deleted")}
-    header |= {"trees_revision": TREES_REVISION}
+    header |= {"trees_revision": TREES_REVISION, "status_outcome": True}  # today's outputs, all of them
+    controller = controller_for(header)
     header["converted_from"] = {"trace": str(trace.path), "trees_revision": source}
     changed: dict[str, Any] | None = None
     lines: list[dict[str, Any]] = []
