@@ -10,6 +10,7 @@ import pytest
 from service_harness import IPD_EXE, ServiceProcess, set_behavior, status, wait_for
 
 import jaus_codec as jc
+from ipd.service.behaviours import read_secondary_status
 from ipd.service.trace import read_trace
 
 INIT, READY, STANDBY, SHUTDOWN, FAILURE, EMERGENCY = 0, 1, 2, 3, 4, 5
@@ -19,25 +20,32 @@ def test_every_lifecycle_transition(tmp_path):
     service = ServiceProcess(tmp_path, speed=5.0)
     with service.ocu() as ocu:
         assert status(ocu) == (READY, 0)  # Initialize -> Ready once the sensors are healthy
+        # (primary status, running code, last outcome): Report Component Status's two codes.
+        stopped = "STOPPED"
         steps = [
-            (jc.Standby(), (STANDBY, 0)),
-            (jc.Resume(), (READY, 0)),
-            (set_behavior(1), (READY, 2)),  # Ready/Idle -> Executing/Behavior1
-            (jc.Standby(), (STANDBY, 0)),  # leaving Executing halts the tree
-            (jc.Resume(), (READY, 0)),
-            (jc.SetAuxiliaryActuators(presence_vector=1 << 4, aux_actuator_5=0.5), (READY, 1)),
-            (set_behavior(2), (READY, 3)),  # a new command replaces the running one
-            (jc.Reset(), (READY, 0)),  # Reset -> Initialize -> Ready (sensors healthy)
-            (jc.SetEmergency(emergency_code=1), (EMERGENCY, 0)),
-            (jc.Reset(), (EMERGENCY, 0)),  # refused: only Clear Emergency leaves an emergency
-            (jc.ClearEmergency(emergency_code=1), (STANDBY, 0)),
-            (jc.Resume(), (READY, 0)),
+            (jc.Standby(), (STANDBY, 0, None)),
+            (jc.Resume(), (READY, 0, None)),
+            (set_behavior(1), (READY, 2, None)),  # Ready/Idle -> Executing/Behavior1
+            (jc.Standby(), (STANDBY, 0, stopped)),  # leaving Executing halts the tree, and says so
+            (jc.Resume(), (READY, 0, stopped)),
+            (jc.SetAuxiliaryActuators(presence_vector=1 << 4, aux_actuator_5=0.5), (READY, 1, None)),
+            (set_behavior(2), (READY, 3, None)),  # a new command replaces the running one
+            (jc.Reset(), (READY, 0, stopped)),  # Reset -> Initialize -> Ready (sensors healthy)
+            (jc.SetEmergency(emergency_code=1), (EMERGENCY, 0, stopped)),  # nothing ran: it stays
+            (jc.Reset(), (EMERGENCY, 0, stopped)),  # refused: only Clear Emergency leaves an emergency
+            (jc.ClearEmergency(emergency_code=1), (STANDBY, 0, stopped)),
+            (jc.Resume(), (READY, 0, stopped)),
         ]
+
+        def codes(component: int = 99) -> tuple[int, int, str | None]:
+            primary, secondary = status(ocu, component)
+            return (primary, *read_secondary_status(secondary))
+
         for message, expected in steps:
             ocu.command(message, 99)
-            assert status(ocu) == expected, type(message).__name__
+            assert codes() == expected, type(message).__name__
         for component in (33, 38):  # one node, one lifecycle: all three report it
-            assert status(ocu, component) == (READY, 0)
+            assert codes(component) == (READY, 0, stopped)
         assert ocu.command(jc.Shutdown(), 99)["accepted"]
         assert service.proc.wait(timeout=30) == 0  # Shutdown stops the robot and ends the service
     service.stop()

@@ -402,10 +402,12 @@ def test_a_udp_flood_of_unauthorised_commands_is_nakd_counted_not_recorded_one_b
     assert noted_bytes <= 60 * len(noted) + 200 * len(samples)
     flood_bytes = refused * len(commands[0])
     rate = sent * len(commands[0]) / elapsed
+    span = [line["t"] for line in every if "inbound_dropped" in line]
     print(
         f"unauthorised flood: {sent} sent at ~{sent / elapsed:.0f}/s ({rate:.0f} B/s),"
-        f" {refused} refused before the tick over {len(seconds)} s of controller time ({flood_bytes} B);"
-        f" {noted_bytes} B kept for them in the trace; trace {trace.stat().st_size} B for {len(ticks)} ticks"
+        f" {refused} refused before the tick ({flood_bytes} B) on {len(noted)} lines over"
+        f" {span[-1] - span[0]:.1f} s of ticks; {noted_bytes} B kept for them in the trace;"
+        f" trace {trace.stat().st_size} B for {len(ticks)} ticks"
     )
     log = service.log_lines()
     assert not any(x["event"] == "refused" and x.get("source") == str(intruder) for x in log)

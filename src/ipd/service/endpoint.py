@@ -27,7 +27,9 @@ ack_nak = 3 (accepted) or 2 (refused), its data bytes as received (a re-encode w
 scaled value by one LSB); a refusal is also an event with its reason (RA 3.3's ACK/NAK has no field
 for a reason, so an OCU reads it from ``/status``'s ``last_refusal``). With an allow-list
 (``ipd.service.access``), commands from a sender off it are refused, Set Emergency excepted, and
-counted as ``not_allowed``.
+counted as ``not_allowed``. Both unauthorised refusals (off the allow-list, not in control) are
+:meth:`Endpoint.gate`; the service applies the same gate before the tick (:meth:`Endpoint.screen`),
+so a flood of them is NAKed and counted without a trace record each.
 """
 
 from __future__ import annotations
