@@ -5,6 +5,8 @@ with one registration."""
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
 
 import pytest
 
@@ -112,3 +114,26 @@ def test_a_handler_is_one_registration():
     )
     ((_, report),) = b.tick(jc.QueryComponentAuthority(), ack=0)
     assert report.authority_code == 9
+
+
+def test_an_ocu_reads_the_table_without_loading_the_trees():
+    """The table names its builders by reference: ``ipd send`` and the console import it (and the
+    client) without the trees, which only the service loads, at its start."""
+    code = (
+        "import sys, ipd.cli.send, ipd.ocu.console; "
+        "print(sorted(m for m in sys.modules if m.startswith(('ipd.trees', 'py_trees'))))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"
+    code = (
+        "import sys, ipd.service.controller as c; c.Controller(); print('ipd.trees.builders' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "True"
+
+
+@pytest.mark.parametrize("kind", BEHAVIOURS, ids=lambda b: b.kind)
+def test_each_builder_reference_resolves_to_a_tree(kind):
+    target = (30.0, None) if kind.behavior is None else StairParams(7, 11, 3, 0.0)
+    root = kind.tree_builder()(target, ANDROS, "predictive")
+    assert root.children and root.name

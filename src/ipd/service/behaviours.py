@@ -9,10 +9,15 @@ the console and ``ipd send`` all read this table; a new behaviour is one row her
 
 The message builders (:func:`set_behavior_message`, :func:`set_aux_message`,
 :func:`wrench_message`) are what every OCU sends, so the presence vectors live in one place.
+
+A row names its tree builder by reference (``"module:function"``) rather than importing it: an OCU
+(``ipd send``, the console) reads this table and never loads the trees, and the supervisor resolves
+every builder once, at service start (:meth:`BehaviourKind.tree_builder`), so no tick imports them.
 """
 
 from __future__ import annotations
 
+import importlib
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -21,7 +26,6 @@ from typing import Any
 import jaus_codec as jc
 from ipd.core.profile import PlatformProfile
 from ipd.core.stair_geometry import StairParams
-from ipd.trees.builders import ascend_tree, aux_actuator_tree, descend_tree
 
 FRONT_AUX, REAR_AUX = 5, 6  # thesis 3.2.2: aux actuator 5 = front track, 6 = rear track
 AUX_BITS = {k: 1 << (k - 1) for k in range(1, 9)}  # Set/Report Auxiliary Actuators: bit k-1 = aux k
@@ -34,9 +38,8 @@ WRENCH_PV = 0b100001
 IDLE_CODE = 0  # Report Component Status secondary code while nothing runs
 
 
-def _aux_tree(target: tuple[float | None, float | None], profile: PlatformProfile, controller: str) -> Any:
-    front, rear = target
-    return aux_actuator_tree(front, rear, profile, controller)
+TreeBuilder = Callable[[Any, PlatformProfile, str], Any]
+"""(target, profile, halt controller) -> the root of a fresh tree."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -51,8 +54,17 @@ class BehaviourKind:
     running_code: int  # Report Component Status secondary status code while it runs
     report: type[jc.Message]  # the inform message that reports it
     subscription: str  # ``ipd send subscribe`` name
-    build: Callable[[Any, PlatformProfile, str], Any]  # (target, profile, halt controller) -> root
+    builder: str  # "module:function" of its tree builder (resolved by tree_builder)
     perception_mode: str | None  # a fresh signal chain in this mode at start; None keeps it
+    spread_target: bool = False  # the builder takes the target's items (aux: front, rear degrees)
+
+    def tree_builder(self) -> TreeBuilder:
+        """The builder, imported now: (target, profile, halt controller) -> root."""
+        module, _, name = self.builder.partition(":")
+        build = getattr(importlib.import_module(module), name)
+        if self.spread_target:
+            return lambda target, profile, controller: build(*target, profile, controller)
+        return build  # type: ignore[no-any-return]
 
     @property
     def report_code(self) -> int:
@@ -67,17 +79,18 @@ class BehaviourKind:
         return f"{self.name} (Set Behavior {self.behavior})" if self.behavior is not None else self.name
 
 
+_BUILDERS = "ipd.trees.builders"
 AUX_ACTUATORS = BehaviourKind(
     "AuxActuators", "aux actuators", jc.SetAuxiliaryActuators, None, "execute_aux", 1,
-    jc.ReportAuxiliaryActuators, "aux", _aux_tree, None,
+    jc.ReportAuxiliaryActuators, "aux", f"{_BUILDERS}:aux_actuator_tree", None, spread_target=True,
 )  # fmt: skip
 ASCEND = BehaviourKind(
     "Behavior1", "ascend", jc.SetBehavior, 1, "execute_behavior1", 2,
-    jc.ReportBehavior, "behavior1", ascend_tree, "ascend",
+    jc.ReportBehavior, "behavior1", f"{_BUILDERS}:ascend_tree", "ascend",
 )  # fmt: skip
 DESCEND = BehaviourKind(
     "Behavior2", "descend", jc.SetBehavior, 2, "execute_behavior2", 3,
-    jc.ReportBehavior, "behavior2", descend_tree, "descend",
+    jc.ReportBehavior, "behavior2", f"{_BUILDERS}:descend_tree", "descend",
 )  # fmt: skip
 
 BEHAVIOURS: tuple[BehaviourKind, ...] = (AUX_ACTUATORS, ASCEND, DESCEND)

@@ -38,6 +38,7 @@ from ipd.core.stair_geometry import InvalidStairs, StairParams
 from ipd.service.behaviours import (
     AUX_ACTUATORS,
     AUX_BITS,
+    BEHAVIOURS,
     BY_BEHAVIOR,
     FRONT_AUX,
     REAR_AUX,
@@ -95,6 +96,8 @@ class Supervisor:
         self.fresh_perception = fresh_perception
         self.steps_counted = steps_counted
         self.lifecycle = Lifecycle(on_halt=self._halted, on_change=self._state_changed)
+        # Every tree builder is imported here, at service start: a behaviour's start never imports.
+        self._builders = {b.kind: b.tree_builder() for b in BEHAVIOURS}
         self.running: RunningBehaviour | None = None
         self.aux_commanded: dict[int, float] = {}  # aux k -> radians, last commanded
         self.teleop = STOP  # the operator's wrench while the IPD is idle
@@ -156,7 +159,7 @@ class Supervisor:
     def start(self, behaviour: BehaviourKind, target: Any, params: dict[str, Any]) -> None:
         """Build ``behaviour``'s tree for ``target`` and run it, replacing whatever runs (the
         lifecycle halts it on exit)."""
-        root = behaviour.build(target, self.profile, self.halt_controller)
+        root = self._builders[behaviour.kind](target, self.profile, self.halt_controller)
         self.teleop = STOP
         self._fire(behaviour.execute, "STOPPED", f"replaced by {behaviour.trigger.__name__}")
         if behaviour.perception_mode is not None:
