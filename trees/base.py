@@ -11,6 +11,8 @@ Command keys (relative to the namespace; the runner merges them after each tick,
 
 Each behaviour declares what it reads and writes (``READS`` / ``WRITES``) and gets a blackboard client
 with exactly that access when ``setup(namespace=...)`` runs (the runner calls it for the whole tree).
+Clients are registered once per name and access (:func:`blackboard_client`): every Set Behavior
+builds a fresh tree of the same node names, which reuses the clients of the last one.
 """
 
 from __future__ import annotations
@@ -59,6 +61,34 @@ DWT = "dwt"
 IR = "ir"
 
 
+_CLIENTS: dict[tuple[str, str, frozenset[str], frozenset[str]], py_trees.blackboard.Client] = {}
+
+
+def blackboard_client(
+    name: str, namespace: str, reads: typing.Iterable[str] = (), writes: typing.Iterable[str] = ()
+) -> py_trees.blackboard.Client:
+    """The blackboard client ``name`` under ``namespace`` with read access to ``reads`` and write
+    access to ``writes``: created and its keys registered the first time it is asked for, the same
+    client after that (while py_trees' blackboard still knows it: ``Blackboard.clear()`` forgets it).
+
+    py_trees' blackboard keeps every client ever made (``Blackboard.clients``, and its id in each key's
+    metadata) until it is cleared; a new client per node per start would add a tree's worth (about 60
+    clients, 150 keys) to it at every Set Behavior, and registering them is most of a tree's setup,
+    paid inside the tick that starts the behaviour (tools/bench_runner.py: ``start_tick_ms``)."""
+    write = frozenset(writes)
+    read = frozenset(reads) - write
+    key = (namespace, name, read, write)
+    client = _CLIENTS.get(key)
+    if client is None or client.id() not in py_trees.blackboard.Blackboard.clients:
+        client = py_trees.blackboard.Client(name=name, namespace=namespace)
+        for k in sorted(read):
+            client.register_key(key=k, access=Access.READ)
+        for k in sorted(write):
+            client.register_key(key=k, access=Access.WRITE)
+        _CLIENTS[key] = client
+    return client
+
+
 def is_stale(percepts: Percepts, device: str) -> bool:
     """True if ``device`` (or a sub-device such as ``dwt_front``) is past its timeout."""
     return any(s == device or s.startswith(device) for s in percepts.stale)
@@ -79,12 +109,8 @@ class IPDBehaviour(py_trees.behaviour.Behaviour):
     def setup(self, **kwargs: typing.Any) -> None:
         """Register this behaviour's keys under ``namespace`` (a kwarg of py_trees' setup)."""
         self.namespace = str(kwargs.get("namespace", DEFAULT_NAMESPACE))
-        self.bb = self.attach_blackboard_client(name=self.name, namespace=self.namespace)
-        for key in self.READS:
-            if key not in self.WRITES:
-                self.bb.register_key(key=key, access=Access.READ)
-        for key in self.WRITES:
-            self.bb.register_key(key=key, access=Access.WRITE)
+        self.bb = blackboard_client(self.name, self.namespace, self.READS, self.WRITES)
+        self.blackboards = [self.bb]
 
     # -- helpers -------------------------------------------------------------------------------------
     def _client(self) -> py_trees.blackboard.Client:
@@ -94,14 +120,18 @@ class IPDBehaviour(py_trees.behaviour.Behaviour):
         return self.bb
 
     def read(self, key: str, default: typing.Any = None) -> typing.Any:
-        """``key`` through this behaviour's blackboard client (``default`` while nothing has written it)."""
+        """``key`` through this behaviour's blackboard client (``default`` while nothing has written it).
+
+        Read and written as the client's attributes (py_trees' ``client.key``, with its access checks):
+        ``Client.get``/``set`` add only the parsing of nested names (``key.attribute``), which no key
+        here has, and a tree tick reads or writes the blackboard some 25 times."""
         try:
-            return self._client().get(key)
+            return getattr(self.bb if self.bb is not None else self._client(), key)
         except KeyError:
             return default
 
     def write(self, key: str, value: typing.Any) -> None:
-        self._client().set(key, value)
+        setattr(self.bb if self.bb is not None else self._client(), key, value)
 
     @property
     def percepts(self) -> Percepts:

@@ -11,9 +11,9 @@ import typing
 
 import py_trees
 from py_trees.behaviour import Behaviour
-from py_trees.common import Access, Status
+from py_trees.common import Status
 
-from ipd.trees.base import DEFAULT_NAMESPACE, PERCEPTS
+from ipd.trees.base import DEFAULT_NAMESPACE, PERCEPTS, blackboard_client
 
 
 class Timeout(py_trees.decorators.Decorator):
@@ -29,8 +29,8 @@ class Timeout(py_trees.decorators.Decorator):
 
     def setup(self, **kwargs: typing.Any) -> None:
         namespace = str(kwargs.get("namespace", DEFAULT_NAMESPACE))
-        self.bb = self.attach_blackboard_client(name=self.name, namespace=namespace)
-        self.bb.register_key(key=PERCEPTS, access=Access.READ)
+        self.bb = blackboard_client(self.name, namespace, reads=(PERCEPTS,))
+        self.blackboards = [self.bb]
 
     def initialise(self) -> None:
         self.t0 = None

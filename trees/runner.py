@@ -17,6 +17,7 @@ tick one status character a node and only the feedback and values that changed.
 from __future__ import annotations
 
 import math
+import operator
 import typing
 
 import py_trees
@@ -36,6 +37,7 @@ from ipd.trees.base import (
     PERCEPTS,
     STAIR_PROTOCOL,
     IPDBehaviour,
+    blackboard_client,
 )
 
 if typing.TYPE_CHECKING:
@@ -45,6 +47,7 @@ _OPENING_STAGE = 0
 STATUS_CHAR = {Status.SUCCESS: "S", Status.FAILURE: "F", Status.RUNNING: "R", Status.INVALID: "-"}
 """One character a node in a trace's status string (docs/trace_format.md)."""
 _CHAR_OF = {status._value_: char for status, char in STATUS_CHAR.items()}  # str keys hash in C
+_STATUS_VALUE = operator.attrgetter("status._value_")
 TRACE_DIGITS = 4
 """Node values in a trace are rounded to this many decimals: 1e-4 deg or in, far below the 8-bit
 ADCs' resolution (GP2D12 and DWT through the TLC545, thesis 2.3.1-2.3.2), so nothing real is lost."""
@@ -113,9 +116,9 @@ class BehaviorRunner:
             }
             self._rows.append((node, head, getattr(node, "stage_number", None), _extras_of(node)))
         self._stage_nodes = [n for n, _ in self.nodes if getattr(n, "stage_number", None) is not None]
-        self.bb = py_trees.blackboard.Client(name=f"{self.namespace}/runner", namespace=self.namespace)
-        for key in (*COMMAND_KEYS, PERCEPTS, STAIR_PROTOCOL):
-            self.bb.register_key(key=key, access=py_trees.common.Access.WRITE)
+        self.bb = blackboard_client(
+            f"{self.namespace}/runner", self.namespace, writes=(*COMMAND_KEYS, PERCEPTS, STAIR_PROTOCOL)
+        )
         self._clear_commands()
         self.bb.set(STAIR_PROTOCOL, None)
         self.tree = _Tree(root)
@@ -150,14 +153,14 @@ class BehaviorRunner:
 
     def merged(self) -> ActuatorCommand:
         """The merge rule of the module docstring, on the current blackboard."""
-        g = self.bb.get
-        if g(CMD_STOP):
+        bb = self.bb  # its keys as attributes, as IPDBehaviour.read does
+        if getattr(bb, CMD_STOP):
             return STOP
         return ActuatorCommand(
-            linear_x_pct=g(CMD_DRIVE),
-            rotational_z_pct=g(CMD_TURN) + g(CMD_SKEW_TURN),
-            front_track_pct=g(CMD_FRONT),
-            rear_track_pct=g(CMD_REAR),
+            linear_x_pct=getattr(bb, CMD_DRIVE),
+            rotational_z_pct=getattr(bb, CMD_TURN) + getattr(bb, CMD_SKEW_TURN),
+            front_track_pct=getattr(bb, CMD_FRONT),
+            rear_track_pct=getattr(bb, CMD_REAR),
         ).clamped()
 
     def halt(self) -> ActuatorCommand:
@@ -279,8 +282,7 @@ class TreeRecorder(py_trees.visitors.VisitorBase):
         self._ticked.add(self._index[id(behaviour)])
 
     def statuses(self) -> str:
-        char = _CHAR_OF
-        return "".join([char[n.status._value_] for n in self._nodes])
+        return "".join(map(_CHAR_OF.__getitem__, map(_STATUS_VALUE, self._nodes)))
 
     def observe(self) -> tuple[str, list[list[typing.Any]]]:
         """(statuses, changes) as of now; see the class docstring."""

@@ -168,3 +168,26 @@ def test_two_runners_coexist_in_one_process():
 def test_unknown_controller_is_refused():
     with pytest.raises(ValueError):
         ascend_tree(LONG, controller="pid")
+
+
+def test_a_tree_built_again_reuses_the_blackboard_clients_of_the_last():
+    """Every Set Behavior builds a fresh tree: its nodes get the clients (and key registrations) of
+    the last tree of the same names, so py_trees' blackboard does not grow a tree's worth each start."""
+    board = py_trees.blackboard.Blackboard
+    BehaviorRunner(ascend_tree(LONG), namespace="again")
+    clients = set(board.clients)
+    access = {key: (set(m.read), set(m.write)) for key, m in board.metadata.items()}
+    for _ in range(3):
+        runner = BehaviorRunner(ascend_tree(LONG), namespace="again")
+    assert set(board.clients) == clients
+    assert {key: (set(m.read), set(m.write)) for key, m in board.metadata.items()} == access
+    assert not runner.tick(make_percepts(heading_deg=40.0)).is_stop  # the new tree reads and writes
+    assert runner.node("Align platform").status is Status.RUNNING
+
+
+def test_a_cleared_blackboard_gets_new_clients():
+    BehaviorRunner(aux_actuator_tree(30.0, None), namespace="cleared")
+    py_trees.blackboard.Blackboard.clear()
+    runner = BehaviorRunner(aux_actuator_tree(30.0, None), namespace="cleared")
+    assert runner.bb.id() in py_trees.blackboard.Blackboard.clients
+    assert runner.tick(make_percepts(track_front_deg=0.0)).front_track_pct > 0
