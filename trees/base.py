@@ -61,29 +61,29 @@ DWT = "dwt"
 IR = "ir"
 
 
-_CLIENTS: dict[tuple[str, str, frozenset[str], frozenset[str]], py_trees.blackboard.Client] = {}
+_CLIENTS: dict[tuple[str, str, tuple[str, ...], tuple[str, ...]], py_trees.blackboard.Client] = {}
 
 
 def blackboard_client(
-    name: str, namespace: str, reads: typing.Iterable[str] = (), writes: typing.Iterable[str] = ()
+    name: str, namespace: str, reads: tuple[str, ...] = (), writes: tuple[str, ...] = ()
 ) -> py_trees.blackboard.Client:
     """The blackboard client ``name`` under ``namespace`` with read access to ``reads`` and write
-    access to ``writes``: created and its keys registered the first time it is asked for, the same
-    client after that (while py_trees' blackboard still knows it: ``Blackboard.clear()`` forgets it).
+    access to ``writes`` (a key in both is written): created and its keys registered the first time
+    it is asked for, the same client after that (while py_trees' blackboard still knows it:
+    ``Blackboard.clear()`` forgets it).
 
     py_trees' blackboard keeps every client ever made (``Blackboard.clients``, and its id in each key's
     metadata) until it is cleared; a new client per node per start would add a tree's worth (about 60
-    clients, 150 keys) to it at every Set Behavior, and registering them is most of a tree's setup,
+    clients, 150 keys) to it at every Set Behavior, and registering them was most of a tree's setup,
     paid inside the tick that starts the behaviour (tools/bench_runner.py: ``start_tick_ms``)."""
-    write = frozenset(writes)
-    read = frozenset(reads) - write
-    key = (namespace, name, read, write)
+    key = (namespace, name, reads, writes)
     client = _CLIENTS.get(key)
     if client is None or client.id() not in py_trees.blackboard.Blackboard.clients:
         client = py_trees.blackboard.Client(name=name, namespace=namespace)
-        for k in sorted(read):
-            client.register_key(key=k, access=Access.READ)
-        for k in sorted(write):
+        for k in reads:
+            if k not in writes:
+                client.register_key(key=k, access=Access.READ)
+        for k in writes:
             client.register_key(key=k, access=Access.WRITE)
         _CLIENTS[key] = client
     return client

@@ -60,7 +60,8 @@ def walk(root: Behaviour) -> typing.Iterator[tuple[Behaviour, Behaviour | None]]
     while stack:
         node, parent = stack.pop()
         yield node, parent
-        stack.extend((c, node) for c in reversed(node.children))
+        if node.children:
+            stack.extend([(c, node) for c in reversed(node.children)])
 
 
 class _Tree(py_trees.trees.BehaviourTree):
@@ -100,22 +101,14 @@ class BehaviorRunner:
         self.profile = profile
         self.namespace = namespace.strip("/") or "ipd"
         self.nodes = list(walk(root))
-        names = [n.name for n, _ in self.nodes]
-        dupes = sorted({n for n in names if names.count(n) > 1})
-        if dupes:
-            raise ValueError(f"node names must be unique: {dupes}")
-        ids = {id(n): i for i, (n, _) in enumerate(self.nodes)}
-        # The static part of every snapshot row, once per tree (snapshot() is called every tick).
-        self._rows: list[tuple[Behaviour, dict[str, typing.Any], int | None, typing.Any]] = []
-        for i, (node, parent) in enumerate(self.nodes):
-            head = {
-                "id": i,
-                "name": node.name,
-                "type": type(node).__name__,
-                "parent": None if parent is None else ids[id(parent)],
-            }
-            self._rows.append((node, head, getattr(node, "stage_number", None), _extras_of(node)))
-        self._stage_nodes = [n for n, _ in self.nodes if getattr(n, "stage_number", None) is not None]
+        if len({n.name for n, _ in self.nodes}) != len(self.nodes):
+            names = [n.name for n, _ in self.nodes]
+            raise ValueError(f"node names must be unique: {sorted({n for n in names if names.count(n) > 1})}")
+        # Per node in tree order, its ``extras`` if it reports values of its own (the snapshot's and
+        # the trace's), worked out once: a tree is built and set up inside the tick that starts it.
+        self.extras = [_extras_of(n) for n, _ in self.nodes]
+        self._rows: list[tuple[Behaviour, dict[str, typing.Any], int | None, typing.Any]] | None = None
+        self._stage_nodes = [n for n, _ in self.nodes if stage_of(n) is not None]
         self.bb = blackboard_client(
             f"{self.namespace}/runner", self.namespace, writes=(*COMMAND_KEYS, PERCEPTS, STAIR_PROTOCOL)
         )
@@ -185,6 +178,22 @@ class BehaviorRunner:
     # -- introspection -----------------------------------------------------------------------------
     def snapshot(self) -> list[dict[str, typing.Any]]:
         """Per node in tree order: id, name, type, parent id, status, feedback, plus node values."""
+        if self._rows is None:  # the static part of every row, once per tree
+            ids = {id(n): i for i, (n, _) in enumerate(self.nodes)}
+            self._rows = [
+                (
+                    node,
+                    {
+                        "id": i,
+                        "name": node.name,
+                        "type": type(node).__name__,
+                        "parent": None if parent is None else ids[id(parent)],
+                    },
+                    stage_of(node),
+                    self.extras[i],
+                )
+                for i, (node, parent) in enumerate(self.nodes)
+            ]
         rows = []
         for node, head, stage, extras in self._rows:
             row = {**head, "status": node.status.name, "feedback": node.feedback_message}
@@ -216,6 +225,11 @@ class BehaviorRunner:
             tip = self.root.tip()
             if tip is not None and tip.status == Status.RUNNING:
                 self.stage_name = tip.name
+
+
+def stage_of(node: Behaviour) -> int | None:
+    """A protocol stage's number (builders.Stage), None for any other node."""
+    return getattr(node, "stage_number", None)
 
 
 def _extras_of(node: Behaviour) -> typing.Callable[[], dict[str, typing.Any]] | None:
@@ -254,23 +268,19 @@ class TreeRecorder(py_trees.visitors.VisitorBase):
     def __init__(self, runner: BehaviorRunner) -> None:
         super().__init__(full=False)
         tree = runner.tree
-        nodes = list(walk(tree.root))
+        nodes = runner.nodes
         self._nodes = [node for node, _ in nodes]
         self._index = {id(node): i for i, node in enumerate(self._nodes)}
+        index = self._index
         self.structure: list[list[typing.Any]] = [
-            [
-                i,
-                node.name,
-                type(node).__name__,
-                None if parent is None else self._index[id(parent)],
-                getattr(node, "stage_number", None),
-            ]
+            [i, node.name, type(node).__name__, None if parent is None else index[id(parent)], stage_of(node)]
             for i, (node, parent) in enumerate(nodes)
         ]
         self.announced = False  # the structure has been given to a trace
         # Per node: [node, extras, last raw feedback, last raw values, last recorded values].
         self._watch: list[list[typing.Any]] = [
-            [node, _extras_of(node), _ABSENT, _ABSENT, {"feedback": ""}] for node in self._nodes
+            [node, extras, _ABSENT, _ABSENT, {"feedback": ""}]
+            for node, extras in zip(self._nodes, runner.extras, strict=True)
         ]
         self._ticked: set[int] = set()  # nodes ticked since the last observe()
         self._first = True

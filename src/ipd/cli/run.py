@@ -125,42 +125,80 @@ def _real_hardware(config: ServiceConfig) -> Any:
 
 
 def run(args: argparse.Namespace) -> int:
+    """The steps of a service start, in the order their errors are reported: the config, the
+    addresses, the robot, the controller, the log, the trace; then serve until stopped."""
     from ipd.core.profile import ANDROS
     from ipd.service.closed_loop import trace_header
     from ipd.service.controller import Controller
-    from ipd.service.discovery import DiscoveryConfig, Identity, parse_peers
-    from ipd.service.node import IPD
-    from ipd.service.server import Service, ServiceOptions, StartError, configure_logging
-    from ipd.service.trace import DEFAULT_MAX_BYTES, TraceWriter, trace_parts
-    from jaus_codec import Address
+    from ipd.service.server import configure_logging
 
-    config: ServiceConfig | None = None
-    if args.config:
-        try:
-            config = load_config(args.config)
-        except ConfigError as exc:
-            raise UsageError(str(exc)) from None
-        if config.serial is None:
-            raise UsageError(f"{args.config}: a real robot needs [serial] compass, sensor_board and andros")
+    config = _config(args)
+    host, port, http_bind = _binds(args, config)
+    profile = config.profile if config else ANDROS
+    hardware, world = _hardware(args, config, profile)
+    address, discovery, allow = _node(args, config, host)
+    controller = Controller(
+        profile, address, halt_controller=args.controller, discovery=discovery, allow=allow
+    )
+    log_file = _log_file(args)
+    writer = configure_logging(log_file or sys.stderr, args.log_level)
+    header = trace_header(
+        profile,
+        args.controller,
+        address,
+        virtual_time=config is None,
+        discovery=discovery.to_json(),
+        **({"allow": allow.to_json()} if allow is not None else {}),
+        **world,
+    )
+    trace = _trace(args, config, header)
+    try:
+        return _serve(args, config, controller, hardware, world, trace, host, port, http_bind)
+    finally:
+        writer.close()
+        if log_file:
+            log_file.close()
+
+
+def _config(args: argparse.Namespace) -> ServiceConfig | None:
+    """A real robot's ``--config`` (None: the simulated one)."""
+    if not args.config:
+        return None
+    try:
+        config = load_config(args.config)
+    except ConfigError as exc:
+        raise UsageError(str(exc)) from None
+    if config.serial is None:
+        raise UsageError(f"{args.config}: a real robot needs [serial] compass, sensor_board and andros")
+    return config
+
+
+def _binds(args: argparse.Namespace, config: ServiceConfig | None) -> tuple[str, int, tuple[str, int] | None]:
+    """The UDP (host, port) and the status page's (None with ``--no-http``)."""
     bind = args.bind or (config.bind if config else "127.0.0.1:3794")
     try:
         host, port = parse_host_port(bind)
     except ValueError as exc:
         raise UsageError(f"--bind: {exc}") from None
-    http_bind = None
-    if not args.no_http:
-        try:
-            http_bind = parse_host_port(args.http or "127.0.0.1:8080")
-        except ValueError as exc:
-            raise UsageError(f"--http: {exc}") from None
-    profile = config.profile if config else ANDROS
+    if args.no_http:
+        return host, port, None
+    try:
+        return host, port, parse_host_port(args.http or "127.0.0.1:8080")
+    except ValueError as exc:
+        raise UsageError(f"--http: {exc}") from None
 
+
+def _hardware(
+    args: argparse.Namespace, config: ServiceConfig | None, profile: Any
+) -> tuple[Any, dict[str, Any]]:
+    """The robot (the simulated world, or the serial ports of ``config``) and how the trace header
+    describes it."""
     if config is None:
         from ipd.hardware.sim import make_world
 
         params = args.stairs
         direction = "ascend" if args.start == "bottom" else "descend"
-        hardware: Any = make_world(
+        hardware = make_world(
             args.world,
             params,
             direction,
@@ -168,7 +206,7 @@ def run(args: argparse.Namespace) -> int:
             seed=args.seed,
             disturbances=[d for _, d in args.dropout],
         )
-        world: dict[str, Any] = {
+        return hardware, {
             "hardware": "sim",
             "world": args.world,
             "stairs": {"rise_in": params.rise_in, "run_in": params.run_in, "steps": params.steps},
@@ -177,19 +215,25 @@ def run(args: argparse.Namespace) -> int:
             "seed": args.seed,
             "dropouts": [spec for spec, _ in args.dropout],
         }
-    else:
-        if args.dropout or args.speed != 1.0 or args.world != "kinematic":
-            raise UsageError("--dropout, --speed and --world apply to the simulated world only")
-        hardware = _real_hardware(config)
-        assert config.serial is not None
-        world = {
-            "hardware": "serial",
-            "ports": {
-                "compass": config.serial.compass,
-                "sensor_board": config.serial.sensor_board,
-                "andros": config.serial.andros,
-            },
-        }
+    if args.dropout or args.speed != 1.0 or args.world != "kinematic":
+        raise UsageError("--dropout, --speed and --world apply to the simulated world only")
+    hardware = _real_hardware(config)
+    assert config.serial is not None
+    return hardware, {
+        "hardware": "serial",
+        "ports": {
+            "compass": config.serial.compass,
+            "sensor_board": config.serial.sensor_board,
+            "andros": config.serial.andros,
+        },
+    }
+
+
+def _node(args: argparse.Namespace, config: ServiceConfig | None, host: str) -> tuple[Any, Any, Any]:
+    """The component's address, its discovery (peers, multicast off loopback) and allow list."""
+    from ipd.service.discovery import DiscoveryConfig, Identity, parse_peers
+    from ipd.service.node import IPD
+    from jaus_codec import Address
 
     address = Address(
         config.subsystem if config else 1, config.node if config else 1, IPD, config.instance if config else 1
@@ -203,48 +247,57 @@ def run(args: argparse.Namespace) -> int:
         peers=peers,
         multicast=not _is_loopback(host),
     )
-    allow = config.allow if config else None
-    controller = Controller(
-        profile, address, halt_controller=args.controller, discovery=discovery, allow=allow
-    )
+    return address, discovery, config.allow if config else None
 
-    log_file = None
-    if args.log:
-        try:
-            log_file = open(args.log, "a", encoding="utf-8")  # noqa: SIM115
-        except OSError as exc:
-            raise UsageError(f"--log {args.log}: {exc.strerror}") from None
-    writer = configure_logging(log_file or sys.stderr, args.log_level)
 
-    trace = None
+def _log_file(args: argparse.Namespace) -> Any:
+    """``--log FILE`` opened for appending (None: the log goes to stderr)."""
+    if not args.log:
+        return None
+    try:
+        return open(args.log, "a", encoding="utf-8")
+    except OSError as exc:
+        raise UsageError(f"--log {args.log}: {exc.strerror}") from None
+
+
+def _trace(args: argparse.Namespace, config: ServiceConfig | None, header: dict[str, Any]) -> Any:
+    """The trace writer of ``--record`` (or the config's trace.path), opened once the service's
+    sockets are bound; None when nothing is recorded."""
+    from ipd.service.trace import DEFAULT_MAX_BYTES, TraceWriter, trace_parts
+
     record = args.record or (config.trace_path if config else None)
-    if record:
-        max_bytes = args.trace_max_bytes or (config.trace_max_bytes if config else None) or DEFAULT_MAX_BYTES
-        flag = "--record" if args.record else f"{args.config}: trace.path"
-        output_file(record, TRACE_FORMATS, flag=flag)
-        if not args.overwrite and (taken := [p for p in trace_parts(record) if p.exists()]):
-            raise UsageError(
-                f"{flag} {record}: {taken[-1]} exists (a trace of an earlier or a running service); "
-                "give --overwrite to replace it, or another file"
-            )
-        try:
-            trace = TraceWriter(
-                record,
-                header=trace_header(
-                    profile,
-                    args.controller,
-                    address,
-                    virtual_time=config is None,
-                    discovery=discovery.to_json(),
-                    **({"allow": allow.to_json()} if allow is not None else {}),
-                    **world,
-                ),
-                max_bytes=max_bytes,
-                overwrite=args.overwrite,
-                deferred=True,  # opened by the service once its sockets are bound
-            )
-        except OSError as exc:
-            raise UsageError(f"{flag} {record}: {exc.strerror}") from None
+    if not record:
+        return None
+    max_bytes = args.trace_max_bytes or (config.trace_max_bytes if config else None) or DEFAULT_MAX_BYTES
+    flag = "--record" if args.record else f"{args.config}: trace.path"
+    output_file(record, TRACE_FORMATS, flag=flag)
+    if not args.overwrite and (taken := [p for p in trace_parts(record) if p.exists()]):
+        raise UsageError(
+            f"{flag} {record}: {taken[-1]} exists (a trace of an earlier or a running service); "
+            "give --overwrite to replace it, or another file"
+        )
+    try:
+        return TraceWriter(
+            record, header=header, max_bytes=max_bytes, overwrite=args.overwrite, deferred=True
+        )
+    except OSError as exc:
+        raise UsageError(f"{flag} {record}: {exc.strerror}") from None
+
+
+def _serve(
+    args: argparse.Namespace,
+    config: ServiceConfig | None,
+    controller: Any,
+    hardware: Any,
+    world: dict[str, Any],
+    trace: Any,
+    host: str,
+    port: int,
+    http_bind: tuple[str, int] | None,
+) -> int:
+    """Run the service (the live Foxglove channels and the status page beside it) until stopped."""
+    from ipd.observe.status_http import ServiceStatus, StatusBindError, StatusServer
+    from ipd.service.server import Service, ServiceOptions, StartError
 
     options = ServiceOptions(
         host=host,
@@ -259,16 +312,10 @@ def run(args: argparse.Namespace) -> int:
         from ipd.cli.export import foxglove_observer
 
         service.observers.append(foxglove_observer(args.foxglove, service, world))
-    from ipd.observe.status_http import ServiceStatus, StatusBindError, StatusServer
-
     if http_bind is not None:  # a taken default port is a warning; a taken --http is an error
         service.http = StatusServer(ServiceStatus(service), *http_bind, required=args.http is not None)
     try:
         asyncio.run(service.run())
     except (StatusBindError, StartError) as exc:
         raise UsageError(str(exc)) from None
-    finally:
-        writer.close()
-        if log_file:
-            log_file.close()
     return 0
