@@ -6,9 +6,9 @@ timing). It is kept busy: whenever the IPD is idle, a fresh simulated world is p
 direction and a Set Behavior (alternating ascend and descend, 12 steps) arrives as a JAUS datagram,
 and a Query Component Status arrives every tick, so every tick decodes and answers a message.
 Everything a behaviour start needs is imported with the controller (nothing is imported inside a
-tick); ``start_tick_ms``: the wall time of ``Controller.step`` on the ticks a behaviour started on;
-``step_cpu_ms``: its thread CPU time on every tick (on a shared machine the wall figures include
-waiting for a core).
+tick); ``start_tick_ms``: the wall time of ``Controller.step`` on the ticks a behaviour started on,
+``start_tick_cpu_ms`` its thread CPU time there; ``step_cpu_ms``: its thread CPU time on every tick
+(on a shared machine the wall figures include waiting for a core).
 
     .venv/bin/python tools/bench_runner.py --minutes 5
 """
@@ -81,15 +81,18 @@ def main() -> int:
     world.place(0.0)  # the world exists before the service starts, as a real robot does
     loop: TickLoop
     start_ticks_s: list[float] = []
+    start_cpu_s: list[float] = []
     step_cpu_s: list[float] = []
     step = controller.step
 
     def timed_step(t, frame, inbox):
         t0, c0 = time.perf_counter(), time.thread_time()
         result = step(t, frame, inbox)
-        step_cpu_s.append(time.thread_time() - c0)
+        wall, cpu = time.perf_counter() - t0, time.thread_time() - c0
+        step_cpu_s.append(cpu)
         if any(e["event"] == "start" for e in result.record["events"]):
-            start_ticks_s.append(time.perf_counter() - t0)
+            start_ticks_s.append(wall)
+            start_cpu_s.append(cpu)
         return result
 
     controller.step = timed_step  # type: ignore[method-assign]
@@ -133,6 +136,10 @@ def main() -> int:
                 "start_tick_ms": {
                     "max": round(max(start_ticks_s, default=0.0) * 1000, 3),
                     "mean": round(sum(start_ticks_s) / max(1, len(start_ticks_s)) * 1000, 3),
+                },
+                "start_tick_cpu_ms": {
+                    "max": round(max(start_cpu_s, default=0.0) * 1000, 3),
+                    "mean": round(sum(start_cpu_s) / max(1, len(start_cpu_s)) * 1000, 3),
                 },
                 "step_cpu_ms": {  # this thread's CPU time in Controller.step: what load does not add
                     "max": round(max(step_cpu_s, default=0.0) * 1000, 3),

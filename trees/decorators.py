@@ -44,7 +44,7 @@ class Timeout(py_trees.decorators.Decorator):
             self.setup()
         assert self.bb is not None
         try:
-            t = self.bb.get(PERCEPTS).t
+            t = getattr(self.bb, PERCEPTS).t  # the key as the client's attribute (IPDBehaviour.read)
         except (KeyError, AttributeError):  # no Percepts yet: no clock to time out on
             return status
         self.t0 = t if self.t0 is None else self.t0
