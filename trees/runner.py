@@ -93,6 +93,12 @@ class _Tree(py_trees.trees.BehaviourTree):
         return None
 
 
+def set_up(root: Behaviour, namespace: str = "ipd") -> None:
+    """py_trees' setup of a tree under ``namespace`` (each node's blackboard client), nothing ticked
+    and no blackboard value written: what ``BehaviorRunner`` does first, alone."""
+    _Tree(root).setup(namespace=namespace.strip("/") or "ipd")
+
+
 class BehaviorRunner:
     """One tree (a py_trees ``BehaviourTree``), one namespace of blackboard keys, one command a tick."""
 

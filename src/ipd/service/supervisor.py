@@ -49,9 +49,13 @@ from ipd.service.endpoint import Request
 from ipd.service.lifecycle import Lifecycle
 from ipd.service.node import IPD, PRIMITIVE_DRIVER
 from ipd.trees.explain import failure_cause
-from ipd.trees.runner import BehaviorRunner, TreeRecorder
+from ipd.trees.runner import BehaviorRunner, TreeRecorder, set_up
 
 _BEHAVIOR_REPORT_PV = 0b111111  # Report Behavior parameters 1-6
+# The warm-up's targets (Supervisor._warm_up): any would do. Both tracks to 0 deg; IBC 1011.5.2's
+# steepest commercial flight (7 in rise, 11 in run), 12 risers, as ``ipd run`` simulates by default.
+_WARM_UP_AUX = (0.0, 0.0)
+_WARM_UP_FLIGHT = StairParams(7.0, 11.0, 12, 0.0)
 _PRESENT_AUX = (FRONT_AUX, REAR_AUX)
 _DEFINED = ", ".join(f"{n} = {b.name}" for n, b in BY_BEHAVIOR.items())
 # How a behaviour ends when the lifecycle leaves its state for a reason other than completing.
@@ -98,6 +102,7 @@ class Supervisor:
         self.lifecycle = Lifecycle(on_halt=self._halted, on_change=self._state_changed)
         # Every tree builder is imported here, at service start: a behaviour's start never imports.
         self._builders = {b.kind: b.tree_builder() for b in BEHAVIOURS}
+        self._warm_up()
         self.running: RunningBehaviour | None = None
         self.aux_commanded: dict[int, float] = {}  # aux k -> radians, last commanded
         self.teleop = STOP  # the operator's wrench while the IPD is idle
@@ -112,6 +117,16 @@ class Supervisor:
         self._cause: tuple[str, str | None] | None = None  # why the next halt happens
         self._last_steps: int | None = None
         self._last_stage: Any = None
+
+    def _warm_up(self) -> None:
+        """Build and set up each behaviour's tree once, never ticked, and drop it: the first Set
+        Behavior then finds the builders' and py_trees' code run once and the blackboard clients of
+        every node whose name does not depend on the flight registered (``blackboard_client``); only
+        the clients of the waits timed from the flight are new. Setup writes no blackboard value."""
+        for behaviour in BEHAVIOURS:
+            target = _WARM_UP_AUX if behaviour.behavior is None else _WARM_UP_FLIGHT
+            root = self._builders[behaviour.kind](target, self.profile, self.halt_controller)
+            set_up(root, self.namespace)
 
     # ------------------------------------------------------------------------------------ the tick
     def begin(self, t: float) -> None:
