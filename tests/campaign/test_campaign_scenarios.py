@@ -110,6 +110,41 @@ def test_command_is_ipd_sim_with_the_scenario_values(i: int):
     assert (a.seed, a.start_offset, a.start_heading) == (s.seed, s.start_offset_in, s.start_heading_deg)
     assert tuple(a.slip) == s.slips and a.controller == s.controller and a.json
     assert [sim_cli.parse_slip(x) for x in a.slip] == s.disturbances()
+    # the counter is always named (the profile's default may change; old lines keep their meaning)
+    assert a.counter == s.counter
+    # the kinematic world's surface: the same texture, overhang and rounding, the texture on --seed
+    assert (a.world, a.texture, a.overhang, a.nosing_radius) == (
+        "kinematic",
+        s.texture_in,
+        s.overhang_in,
+        s.nosing_radius_in,
+    )
+    assert sim_cli.surface(a) == s.surface()
+
+
+def test_surface_draws_cover_their_ranges_and_leave_the_base_scenario_alone():
+    tex = [s.texture_in for s in DRAWS]
+    over = [s.overhang_in for s in DRAWS]
+    assert 0.0 <= min(tex) < 0.005 and 0.045 < max(tex) <= campaign.TEXTURE_RMS_IN[1]
+    assert 0.0 <= min(over) < 0.05 and 1.2 < max(over) <= campaign.OVERHANG_IN[1]
+    rounded = sum(s.nosing_radius_in > 0 for s in DRAWS)
+    assert abs(rounded - 200) < 4 * 10  # half the flights, 4 sd of a binomial(400, 0.5)
+    for i in (0, 3, 9):
+        ideal = draw_scenario(7, i, surface=False)
+        assert ideal.surface() is None and (ideal.texture_in, ideal.overhang_in) == (0.0, 0.0)
+        assert ideal.command().count("--texture") == 0
+        surface = ("texture_in", "overhang_in", "nosing_radius_in")
+        base = {k: v for k, v in vars_of(ideal).items() if k not in surface}
+        assert base == {k: v for k, v in vars_of(DRAWS[i]).items() if k in base}
+        physics = draw_scenario(7, i, world="physics")
+        assert physics.texture_in == 0.0 and physics.overhang_in == DRAWS[i].overhang_in
+        assert "--texture" not in physics.command() and "--friction" in physics.command()
+
+
+def vars_of(s: Scenario) -> dict:
+    from dataclasses import asdict
+
+    return asdict(s)
 
 
 OK = {"result": "SUCCESS", "steps": 5, "steps_counted": 5, "steps_true": 5, "hazards": [], "reason": ""}

@@ -50,7 +50,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         f"(default {DEFAULT_SLIP_RATE})",
     )  # fmt: skip
     parser.add_argument("--controller", choices=("thesis", "predictive"), default="predictive")
-    parser.add_argument("--counter", choices=("estimator", "rules"), default="rules", help="stair counter")
+    parser.add_argument(
+        "--counter", choices=("estimator", "rules"), default=None,
+        help="stair counter (default: the profile's; each run's reproduce line names it)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--ideal-surface", action="store_true",
+        help="no overhang, rounding or texture drawn (the flights of the campaigns before issue 12's draws)",
+    )  # fmt: skip
     parser.add_argument(
         "--world", choices=("kinematic", "physics"), default="kinematic",
         help="the kinematic world or world B on MuJoCo (docs/physics_world.md)",
@@ -156,8 +163,14 @@ def run(args: argparse.Namespace) -> int:
     except OSError as exc:
         raise UsageError(f"--out {args.out}: {exc.strerror or exc}") from None
     runs_path = os.path.join(args.out, "runs.jsonl")
+    if args.counter is None:
+        from ipd.core.profile import ANDROS
+
+        args.counter = ANDROS.counter
     scenarios = [
-        campaign.draw_scenario(args.seed, i, args.slip_rate, args.controller, args.counter, args.world)
+        campaign.draw_scenario(
+            args.seed, i, args.slip_rate, args.controller, args.counter, args.world, not args.ideal_surface
+        )
         for i in range(args.runs)
     ]
     summary_path = os.path.join(args.out, "summary.json")
@@ -192,6 +205,7 @@ def run(args: argparse.Namespace) -> int:
         "controller": args.controller,
         "counter": args.counter,
         "world": args.world,
+        "surface": "ideal" if args.ideal_surface else "drawn",
         "executor": args.executor,
         "workers": args.workers if args.executor == "local" else None,
         "ranges": {
@@ -208,9 +222,13 @@ def run(args: argparse.Namespace) -> int:
                     "overhang_in": campaign.OVERHANG_IN,
                     "rounded_nosing_rate": campaign.ROUNDED_NOSING_RATE,
                     "nosing_radius_in": campaign.NOSING_RADIUS_IN,
-                    "friction": campaign.FRICTION,
+                    **(
+                        {"friction": campaign.FRICTION}
+                        if args.world == "physics"
+                        else {"texture_rms_in": campaign.TEXTURE_RMS_IN}
+                    ),
                 }
-                if args.world == "physics"
+                if not args.ideal_surface
                 else {}
             ),
         },

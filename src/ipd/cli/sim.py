@@ -55,13 +55,28 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
+# What a real flight adds (issue 12; IBC 1011.5.5: a nosing projects at most 1.25 in, radius at most
+# 9/16 in); the texture's bound is a deep carpet's pile, 0.5 in RMS, ten times issue 12's envelope.
+OVERHANG_MAX_IN = 1.25
+NOSING_RADIUS_MAX_IN = 0.5625
+TEXTURE_MAX_IN = 0.5
+
+
 def add_world_arguments(parser: argparse.ArgumentParser) -> None:
-    """``--world`` and the physics world's flight options (docs/physics_world.md)."""
+    """``--world`` and the flight's surface options (docs/physics_world.md, docs/stair_counter.md)."""
     parser.add_argument("--world", choices=("kinematic", "physics"), default="kinematic")
-    parser.add_argument("--overhang", type=float, default=0.0, help="physics: nosing overhang, in (0-1.25)")
     parser.add_argument(
-        "--nosing-radius", type=float, default=0.0, help="physics: nosing radius, in (0-0.5625)"
-    )
+        "--overhang", type=kinds.real(0.0, OVERHANG_MAX_IN, unit=" in"), default=0.0,
+        help="nosing overhang past the riser, in (0-1.25), either world",
+    )  # fmt: skip
+    parser.add_argument(
+        "--nosing-radius", type=kinds.real(0.0, NOSING_RADIUS_MAX_IN, unit=" in"), default=0.0,
+        help="nosing rounding radius, in (0-0.5625), either world",
+    )  # fmt: skip
+    parser.add_argument(
+        "--texture", type=kinds.real(0.0, TEXTURE_MAX_IN, unit=" in"), default=0.0,
+        help="kinematic: surface texture fixed to the surface, RMS in (issue 12: 0-0.05), seeded by --seed",
+    )  # fmt: skip
     parser.add_argument("--friction", type=float, default=None, help="physics: tread traction coefficient")
     parser.add_argument(
         "--open-side", choices=("left", "right", "both"), default=None, help="physics: no wall"
@@ -85,9 +100,11 @@ def stair_options(args: argparse.Namespace):
     """The physics world's ``StairOptions`` from the flags (None for the kinematic world); a bad
     value is a usage error."""
     if args.world != "physics":
-        if args.overhang or args.nosing_radius or args.friction is not None or args.open_side:
-            raise UsageError("--overhang, --nosing-radius, --friction and --open-side need --world physics")
+        if args.friction is not None or args.open_side:
+            raise UsageError("--friction and --open-side need --world physics")
         return None
+    if args.texture:
+        raise UsageError("--texture: the physics world has no surface texture (the kinematic world's)")
     from ipd.hardware.sim.physics import StairOptions
 
     kw: dict = {"overhang_in": args.overhang, "nosing_radius_in": args.nosing_radius}
@@ -101,6 +118,16 @@ def stair_options(args: argparse.Namespace):
         return StairOptions(**kw)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
+
+
+def surface(args: argparse.Namespace):
+    """The kinematic world's ``SurfaceSpec`` from the flags (None for the physics world or an
+    ideal flight); the texture is seeded by ``--seed``, fixed to the surface."""
+    if args.world != "kinematic":
+        return None
+    from ipd.service.simulate import kinematic_surface
+
+    return kinematic_surface(args.seed, args.texture, args.overhang, args.nosing_radius)
 
 
 def parse_slip(spec: str):
@@ -120,7 +147,9 @@ def run(args: argparse.Namespace) -> int:
     if args.video and not args.video.endswith((".gif", ".mp4")):
         raise UsageError(f"--video {args.video}: expected a .gif or .mp4 file")
     simulate = run_behavior
-    kwargs: dict = {"trace": args.record, "world": args.world, "stair_options": options}
+    kwargs: dict = {
+        "trace": args.record, "world": args.world, "stair_options": options, "surface": surface(args),
+    }  # fmt: skip
     recorder = None
     if args.record:  # the same run through the same loop, its trace written too
         kinds.output_file(args.record, kinds.TRACE_FORMATS, flag="--record")
@@ -129,6 +158,8 @@ def run(args: argparse.Namespace) -> int:
 
         if args.world != "kinematic":
             raise UsageError("--foxglove runs the kinematic world only")
+        if kwargs["surface"] is not None:
+            raise UsageError("--foxglove runs the ideal flight (no --texture, --overhang or --nosing-radius)")
         simulate = foxglove_simulator(args.foxglove, args.record)
         kwargs = {}
     if args.video:

@@ -38,13 +38,16 @@ YAW_SLIP_DEG = (3.0, 15.0)  # a heading kick the skew guard must correct (thesis
 BACK_SLIP_STEPS = (1, 2)  # whole steps slid down the flight, inclusive
 DEFAULT_SLIP_RATE = 0.25
 """Per run, the chance of one yaw slip and, independently, of one slide down the flight."""
-# World B's flight (issue 13, docs/physics_world.md), drawn after everything above so a run seed gives
-# the same base scenario in both worlds: overhang 0-1.25 in (IBC 1011.5.5), a rounded nosing on half
-# the flights (radius up to IBC's 9/16 in), the belts' traction coefficient on the treads.
+# The flight's surface, drawn after everything above so a run seed gives the same base scenario in
+# both worlds and with or without the surface: overhang 0-1.25 in (IBC 1011.5.5), a rounded nosing on
+# half the flights (radius up to IBC's 9/16 in), both worlds (issues 12, 13); the belts' traction
+# coefficient on the treads (the physics world's); carpet-like texture fixed to the surface, 0-0.05 in
+# RMS (issue 12; the kinematic world's beams: the physics world has no texture).
 OVERHANG_IN = (0.0, 1.25)
 ROUNDED_NOSING_RATE = 0.5
 NOSING_RADIUS_IN = (0.125, 0.5625)
 FRICTION = (0.6, 1.2)  # ipd.hardware.sim.physics.FRICTION_RANGE: wet stone .. carpet
+TEXTURE_RMS_IN = (0.0, 0.05)
 
 
 def run_seed(campaign_seed: int, index: int) -> int:
@@ -67,11 +70,12 @@ class Scenario:
     start_heading_deg: float
     slips: tuple[str, ...]  # ``ipd sim --slip`` specs
     controller: str = "predictive"
-    counter: str = "rules"  # the stair counter (docs/stair_counter.md): "rules" or "estimator"
+    counter: str = ANDROS.counter  # the stair counter (docs/stair_counter.md): "estimator" or "rules"
     world: str = "kinematic"
-    overhang_in: float = 0.0  # the physics world's flight; the kinematic world has none of these
+    overhang_in: float = 0.0  # the flight's surface (both worlds)
     nosing_radius_in: float = 0.0
-    friction: float = 1.0
+    friction: float = 1.0  # the physics world's only
+    texture_in: float = 0.0  # RMS, the kinematic world's only
 
     def params(self) -> StairParams:
         return StairParams(self.rise_in, self.run_in, self.steps, self.heading_deg)
@@ -85,6 +89,12 @@ class Scenario:
         return StairOptions(
             overhang_in=self.overhang_in, nosing_radius_in=self.nosing_radius_in, friction=self.friction
         )
+
+    def surface(self) -> Any:
+        """The kinematic world's ``SurfaceSpec`` (None in the physics world or on an ideal flight)."""
+        if self.world != "kinematic":
+            return None
+        return simulate.kinematic_surface(self.seed, self.texture_in, self.overhang_in, self.nosing_radius_in)
 
     def disturbances(self) -> list[Disturbance]:
         return [parse_disturbance(s) for s in self.slips]
@@ -101,11 +111,13 @@ class Scenario:
             argv += ["--slip", s]
         if self.controller != "predictive":
             argv += ["--controller", self.controller]
-        if self.counter != "rules":
-            argv += ["--counter", self.counter]
+        argv += ["--counter", self.counter]  # always: the profile's default counter has changed before
         if self.world != "kinematic":
             argv += ["--world", self.world, "--overhang", repr(self.overhang_in)]
             argv += ["--nosing-radius", repr(self.nosing_radius_in), "--friction", repr(self.friction)]
+        elif self.surface() is not None:
+            argv += ["--texture", repr(self.texture_in), "--overhang", repr(self.overhang_in)]
+            argv += ["--nosing-radius", repr(self.nosing_radius_in)]
         return shlex.join([*argv, "--json"])
 
 
@@ -114,10 +126,13 @@ def draw_scenario(
     index: int,
     slip_rate: float = DEFAULT_SLIP_RATE,
     controller: str = "predictive",
-    counter: str = "rules",
+    counter: str = ANDROS.counter,
     world: str = "kinematic",
+    surface: bool = True,
 ) -> Scenario:
-    """Run ``index``'s scenario, drawn from its run seed alone (the draw order is part of the format)."""
+    """Run ``index``'s scenario, drawn from its run seed alone (the draw order is part of the format).
+    ``surface`` False: the ideal flight (no overhang, rounding or texture; the campaigns before
+    issue 12's draws), the rest of the scenario unchanged."""
     seed = run_seed(campaign_seed, index)
     rng = np.random.default_rng(seed)
     direction = "ascend" if rng.random() < 0.5 else "descend"
@@ -140,9 +155,13 @@ def draw_scenario(
     overhang = round(float(rng.uniform(*OVERHANG_IN)), 2)
     rounded, radius = rng.random() < ROUNDED_NOSING_RATE, round(float(rng.uniform(*NOSING_RADIUS_IN)), 3)
     friction = round(float(rng.uniform(*FRICTION)), 2)
+    texture = round(float(rng.uniform(*TEXTURE_RMS_IN)), 3) if world == "kinematic" else 0.0
+    radius = radius if rounded else 0.0
+    if not surface:
+        overhang = radius = texture = 0.0
     return Scenario(
         index, seed, direction, rise, run, steps, heading, offset, start_heading, tuple(slips), controller,
-        counter, world, overhang, radius if rounded else 0.0, friction,
+        counter, world, overhang, radius, friction, texture,
     )  # fmt: skip
 
 
@@ -205,6 +224,7 @@ def run_one(scenario: Scenario) -> dict[str, Any]:
             start_heading_deg=scenario.start_heading_deg,
             world=scenario.world,
             stair_options=scenario.stair_options(),
+            surface=scenario.surface(),
         )
     except Exception as exc:  # a bug in a run must not end the campaign
         summary = {"result": "ERROR", "reason": f"{type(exc).__name__}: {exc}", "steps": scenario.steps}

@@ -20,6 +20,7 @@ from py_trees.common import Status
 from ipd.core.perception import Percepts
 from ipd.core.profile import ANDROS, PlatformProfile
 from ipd.core.stair_geometry import StairParams
+from ipd.core.stair_surface import SurfaceSpec
 from ipd.hardware.base import Hardware
 from ipd.hardware.sim import Disturbance, SimNoise, make_world
 from ipd.service.closed_loop import (
@@ -37,6 +38,7 @@ __all__ = [
     "SimTick",
     "default_max_time_s",
     "failure_reason",
+    "kinematic_surface",
     "run_behavior",
     "sim_world",
     "world_summary",
@@ -78,6 +80,21 @@ class SimTick:
         return self.tick.result.record.get("stage_name") or ""
 
 
+def kinematic_surface(
+    seed: int, texture_rms_in: float = 0.0, overhang_in: float = 0.0, nosing_radius_in: float = 0.0
+) -> SurfaceSpec | None:
+    """What the kinematic world's beams see beyond appendix B's profile (issue 12): a texture fixed
+    to the surface and seeded by the run's ``seed`` (``ipd sim --seed``), a square nosing overhang,
+    its rounding; None for the ideal flight (old runs unchanged)."""
+    spec = SurfaceSpec(
+        texture_rms_in=texture_rms_in,
+        texture_seed=seed,
+        overhang_in=overhang_in,
+        nosing_radius_in=nosing_radius_in,
+    )
+    return None if spec.ideal else spec
+
+
 def sim_world(
     direction: str,
     params: StairParams,
@@ -90,10 +107,16 @@ def sim_world(
     start_heading_deg: float | None = None,
     world: str = "kinematic",
     stair_options: Any = None,
+    surface: SurfaceSpec | None = None,
 ) -> Hardware:
     """The simulated robot at the foot (ascend) or the top (descend) of the true flight ``params``,
-    in ``world`` ("kinematic" or "physics"; ``stair_options`` shape the physics world's flight)."""
+    in ``world`` ("kinematic" or "physics"; ``stair_options`` shape the physics world's flight,
+    ``surface`` what the kinematic world's beams see: texture, nosing overhang and rounding, issue 12)."""
     kw: dict[str, Any] = {"profile": profile, "seed": seed, "disturbances": tuple(disturbances)}
+    if surface is not None and not surface.ideal:
+        if world != "kinematic":
+            raise ValueError("surface: the kinematic world's; the physics world takes stair_options")
+        kw["surface"] = surface
     if start_offset_in is not None:
         kw["start_offset_in"] = start_offset_in
     if start_heading_deg is not None:
@@ -119,6 +142,7 @@ def run_behavior(
     trace: str | os.PathLike[str] | None = None,
     world: str = "kinematic",
     stair_options: Any = None,
+    surface: SurfaceSpec | None = None,
 ) -> dict[str, Any]:
     """Run ``direction`` ("ascend" / "descend") on the flight ``params`` in ``world``; return the
     summary dict (with ``trace``, the file written, when ``trace`` is given). ``observer``: called
@@ -134,6 +158,7 @@ def run_behavior(
         start_heading_deg=start_heading_deg,
         world=world,
         stair_options=stair_options,
+        surface=surface,
     )
     header = {
         "hardware": "sim",
@@ -158,6 +183,12 @@ def run_behavior(
         on_tick=None if observer is None else (lambda tick: observer(SimTick(tick, robot))),
     )
     summary["world"] = world
+    if surface is not None and not surface.ideal:
+        summary["surface"] = {
+            "texture_rms_in": surface.texture_rms_in,
+            "overhang_in": surface.overhang_in,
+            "nosing_radius_in": surface.nosing_radius_in,
+        }
     if trace is not None:
         summary["trace"] = path
     return summary
