@@ -49,7 +49,21 @@ CONDITIONS: list[tuple[str, dict]] = [
         "all: texture 0.05, overhang 1.25, noise 2",
         {"texture_rms_in": 0.05, "overhang_in": 1.25, "noise_sd_counts": 2.0},
     ),
+    ("drawn: texture 0-0.05, overhang 0-1.25, noise 0.5-2", "drawn"),
 ]
+# The "drawn" condition: per trace, issue 12's ranges drawn uniformly, seeded by the trace's seed.
+DRAWN = {"texture_rms_in": (0.0, 0.05), "overhang_in": (0.0, 1.25), "noise_sd_counts": (0.5, 2.0)}
+
+
+def apply(spec: TraceSpec, change: dict | str) -> TraceSpec:
+    """``spec`` under one condition: fixed fields, or ``"drawn"``: each of ``DRAWN`` drawn over its
+    range from a stream of the trace's own seed (the same draw for both counters)."""
+    if change != "drawn":
+        return replace(spec, **change)
+    import numpy as np
+
+    rng = np.random.default_rng([spec.seed, 12])
+    return replace(spec, **{k: round(float(rng.uniform(lo, hi)), 3) for k, (lo, hi) in DRAWN.items()})
 
 
 def detect(trace, tuning: StairCounterTuning, counter: str = "rules") -> list[tuple[float, int]]:
@@ -170,9 +184,14 @@ def campaign_score(n: int, seed: int, counter: str = "rules") -> dict:
 
 
 def bench(n: int = 20000) -> dict:
-    """Microseconds per ``Perception.update`` and per bare ``StairCounter.update`` over a trace, and
-    per ``StairEstimator.update`` (median and p99 of single updates, an ascent with the drive hint
-    and the pitch; its flight model's one-off build, on a cache miss, in ms)."""
+    """The counters' cost inside the 20 Hz tick, single calls timed: the bare ``StairEstimator.update``
+    and ``StairCounter.update``, and ``Perception.update`` (the whole perception tick, ``Percepts``
+    built) with each counter, interleaved call by call over the same frames of a 12-step textured
+    ascent with the drive hint, the pitch and the flipper angles (what the closed loop feeds), so all
+    four see the same machine load. Median and p99 in microseconds, wall clock and this thread's CPU
+    time (what a call costs when the shared machine preempts the process); ``ratio_*``: the
+    estimator's CPU median over the rules'. The flight model's one-off build at Set Behavior (a cache
+    miss), in ms."""
     import time
 
     from ipd.core.frames import SensorFrame
@@ -181,47 +200,68 @@ def bench(n: int = 20000) -> dict:
     from ipd.core.stair_estimator import StairEstimator, flight_model
     from ipd.core.stair_geometry import StairParams
 
-    est_tr = generate(TraceSpec(mode="ascend", steps=12, speed_in_s=4.0, texture_rms_in=0.05, seed=1))
+    flight = StairParams(7, 11, 12)
+    tr = generate(TraceSpec(mode="ascend", steps=12, speed_in_s=4.0, texture_rms_in=0.05, seed=1))
+    rows = list(
+        zip(tr.t.tolist(), tr.front_adc.tolist(), tr.rear_adc.tolist(), tr.pitch_deg.tolist(), strict=True)
+    )
+    flippers = (0.0, 0.0)  # in line with the chassis: the flippers' supports are cast too
+    frames = [
+        SensorFrame(t, ir_front_adc=f, ir_rear_adc=r, ir_age_s=0.0, pitch_deg=th, compass_age_s=0.0)
+        for t, f, r, th in rows
+    ]
     est = StairEstimator(ANDROS)
     flight_model.cache_clear()
     t0 = time.perf_counter()
-    est.reset(StairParams(7, 11, 12), "ascend")
+    est.reset(flight, "ascend")
     t_build = time.perf_counter() - t0
-    singles = []
-    for _ in range(max(1, n // (4 * len(est_tr.t)))):
-        est.reset(StairParams(7, 11, 12), "ascend")
-        for t, f, r, th in zip(est_tr.t, est_tr.front_adc, est_tr.rear_adc, est_tr.pitch_deg, strict=True):
-            t1 = time.perf_counter()
-            est.update(float(t), int(f), int(r), 50.0, float(th))
-            singles.append(time.perf_counter() - t1)
-    singles.sort()
-
-    tr = generate(TraceSpec(mode="flight", steps=12, speed_in_s=4.0, spike_prob=0.01, seed=1))
-    rows = list(zip(tr.t.tolist(), tr.front_adc.tolist(), tr.rear_adc.tolist(), strict=True))
-    frames = [SensorFrame(t, ir_front_adc=f, ir_rear_adc=r, ir_age_s=0.0) for t, f, r in rows]
-    reps = max(1, n // len(rows))
     counter = StairCounter()
-    t0 = time.perf_counter()
+    perc = {c: Perception(ANDROS, c) for c in ("rules", "estimator")}
+    samples: dict[str, tuple[list[float], list[float]]] = {}
+    reps = max(1, n // len(rows))
     for _ in range(reps):
+        est.reset(flight, "ascend")
         counter.reset()
-        for _t, f, r in rows:
-            counter.update(f, r)
-    t_counter = (time.perf_counter() - t0) / (reps * len(rows))
-    p = Perception(ANDROS)
-    t0 = time.perf_counter()
-    for _ in range(reps):
-        p.reset("ascend")
-        for fr in frames:
-            p.update(fr)
-    t_perc = (time.perf_counter() - t0) / (reps * len(rows))
-    return {
-        "samples": reps * len(rows),
-        "counter_us_per_update": round(t_counter * 1e6, 2),
-        "perception_us_per_update": round(t_perc * 1e6, 2),
-        "estimator_us_per_update_median": round(singles[len(singles) // 2] * 1e6, 1),
-        "estimator_us_per_update_p99": round(singles[int(0.99 * (len(singles) - 1))] * 1e6, 1),
-        "estimator_model_build_ms": round(t_build * 1e3, 1),
-    }
+        for p in perc.values():
+            p.reset("ascend", flight)
+        for i, (t, f, r, th) in enumerate(rows):
+            for name, fn, args in (
+                ("estimator_update", est.update, (t, f, r, 50.0, th, flippers)),
+                ("rules_update", counter.update, (f, r, 1, th)),
+                ("perception_estimator", perc["estimator"].update, (frames[i], 1, 50.0)),
+                ("perception_rules", perc["rules"].update, (frames[i], 1, 50.0)),
+            ):
+                wall, cpu = samples.setdefault(name, ([], []))
+                t0, c0 = time.perf_counter(), time.thread_time()
+                fn(*args)
+                c1, t1 = time.thread_time(), time.perf_counter()
+                wall.append(t1 - t0)
+                cpu.append(c1 - c0)
+    out: dict = {"samples": reps * len(rows)}
+    for name, (wall, cpu) in samples.items():
+        out[name] = {
+            "wall_us_median": _q(wall, 0.5),
+            "wall_us_p99": _q(wall, 0.99),
+            "cpu_us_median": _q(cpu, 0.5),
+            "cpu_us_p99": _q(cpu, 0.99),
+        }
+    for what in ("update", "perception"):
+        e, r = (
+            (f"estimator_{what}", f"rules_{what}")
+            if what == "update"
+            else ("perception_estimator", "perception_rules")
+        )
+        out[f"ratio_estimator_to_rules_{what}_cpu_median"] = round(
+            out[e]["cpu_us_median"] / out[r]["cpu_us_median"], 1
+        )
+    out["estimator_model_build_ms"] = round(t_build * 1e3, 1)
+    return out
+
+
+def _q(a: list[float], f: float) -> float:
+    """The ``f`` quantile of durations in seconds, in microseconds."""
+    a = sorted(a)
+    return round(a[int(f * (len(a) - 1))] * 1e6, 1)
 
 
 def main() -> None:
@@ -249,7 +289,7 @@ def main() -> None:
     for i, mode in enumerate(modes if args.n > 0 else []):  # --n 0: simulator/campaign only
         specs = envelope(args.n, args.seed + i, mode)
         for name, change in conditions:
-            cond = [replace(s, **change) for s in specs]
+            cond = [apply(s, change) for s in specs]
             for counter in counters:
                 key = mode if not args.conditions else f"{mode} | {name}"
                 result.setdefault(key, {})[counter] = score(cond, tuning, counter)

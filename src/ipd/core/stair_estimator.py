@@ -224,6 +224,7 @@ class StairEstimator:
         self._far_in = 1.25 * cal.range_max_in
         self._span_in = cal.range_max_in - gp2d12_distance_in(cal.adc_max, cal)
         self._cal = cal
+        self._offsets = np.array([[profile.ir_front_x_in], [profile.ir_rear_x_in]])  # (beam, 1), in
         self.model: FlightModel | None = None
         self.estimate: StairEstimate | None = None
 
@@ -362,19 +363,11 @@ class StairEstimator:
         x[0, :, pad:-pad] = w
         x[1, :, pad:-pad] = w * hm
         x[2, :, pad:-pad] = w * (hv + hm * hm)
-        # The speeds are sorted, so each whole-cell shift is a contiguous run of speed rows.
-        out = np.empty((3, len(v), nhi - nlo))
-        a0 = nlo - lo + pad
-        width = nhi - nlo
-        j = 0
-        while j < len(v):
-            kj = int(k[j])
-            e = j + int(np.searchsorted(k[j:], kj, side="right"))
-            src = x[:, j:e, a0 - kj : a0 - kj + width]
-            src1 = x[:, j:e, a0 - kj - 1 : a0 - kj - 1 + width]
-            fj = frac[j:e, None]
-            out[:, j:e] = src + fj * (src1 - src)
-            j = e
+        # Each speed row's cells, read shifted by its whole cells and the fraction (one gather).
+        idx = (nlo - lo + pad - k)[:, None] + np.arange(nhi - nlo)[None, :]
+        src = np.take_along_axis(x, idx[None], axis=2)
+        src1 = np.take_along_axis(x, idx[None] - 1, axis=2)
+        out = src + frac[None, :, None] * (src1 - src)
         self.W[:, lo:hi] = 0.0
         self.W[:, nlo:nhi] = out[0]
         wc = out[0].sum(axis=0)
@@ -413,47 +406,49 @@ class StairEstimator:
         self, s: np.ndarray, th: np.ndarray, lo: int, hi: int, adcs: tuple[int | None, int | None]
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(likelihood, height mean, height variance, front beam foot) of each cell at pitch ``th``."""
-        m, tu, g, p = self.model, self.tuning, self.geom, self.profile
+        m, tu, g = self.model, self.tuning, self.geom
         assert m is not None
         zc = g.rest_z(s, th, *self._flippers)
         hm, hv = self.hm[lo:hi], self.hv[lo:hi]
-        like = np.ones(hi - lo)
         eps = tu.spike_prob
-        n = hi - lo
-        # Both beams in one cast (front cells, then rear cells).
-        off = np.repeat(np.array([p.ir_front_x_in, p.ir_rear_x_in]), n)
-        r2, riser2, foot2 = g.beams(
-            np.tile(s, 2), np.tile(zc, 2), np.tile(th, 2), off, _RAY_FROM_IN, _MAX_RANGE_IN
+        # Both beams in one cast (row 0 front, row 1 rear).
+        r2, riser2, foot2 = g.beams(s, zc, th, self._offsets, _RAY_FROM_IN, _MAX_RANGE_IN)
+        foot = foot2[0]
+        zs = [(i, gp2d12_distance_in(a, self._cal)) for i, a in enumerate(adcs) if self._usable(a)]
+        zs = [(i, z) for i, z in zs if z <= self._far_in]
+        if not zs:
+            return np.ones(hi - lo), hm, hv, foot
+        d0 = np.maximum(r2 - _RAY_FROM_IN, 0.0)
+        # The prediction's slope along the flight (cells are contiguous): the steeper side of each.
+        slope = np.zeros_like(d0)
+        if hi - lo > 1:
+            ds = np.abs(np.diff(d0, axis=1)) * (1.0 / m.cell_in)
+            slope[:, 1:] = ds
+            slope[:, :-1] = np.maximum(slope[:, :-1], ds)
+        r_pose = (
+            (tu.dimension_tol_in * np.minimum(d0 / self._depth, 1.5)) ** 2
+            + (tu.overhang_tol_in * riser2) ** 2
+            + slope**2 * self._pos_sd2
+            + self._r_static
         )
-        foot = foot2[:n]
-        for i, adc in enumerate(adcs):
-            if adc is None or not self._adc_ok[0] <= adc <= self._adc_ok[1]:
-                continue
-            z = gp2d12_distance_in(adc, self._cal)
-            if z > self._far_in:
-                continue
-            d0 = np.maximum(r2[i * n : (i + 1) * n] - _RAY_FROM_IN, 0.0)
-            pred = d0 + hm
+        like = None
+        for i, z in zs:
+            pred = d0[i] + hm
             d = np.maximum(pred, 1.0)
             dd_dc = 0.9 * d * (d / self._cal.scale) ** (1.0 / 0.9)  # |d distance / d count|
-            slope = np.zeros(n)  # the prediction's slope along the flight (cells are contiguous)
-            if n > 1:
-                slope[1:] = np.abs(np.diff(d0)) / m.cell_in
-                slope[:-1] = np.maximum(slope[:-1], slope[1:])
-            r_pose = (
-                (tu.dimension_tol_in * np.minimum(d0 / self._depth, 1.5)) ** 2
-                + (tu.overhang_tol_in * riser2[i * n : (i + 1) * n]) ** 2
-                + slope**2 * self._pos_sd2
-            )
-            var = hv + self._noise_c2 * dd_dc**2 + self._r_static + r_pose
+            var = hv + self._noise_c2 * dd_dc**2 + r_pose[i]
             innov = z - pred
             gk = (1.0 - eps) * np.exp(-0.5 * innov * innov / var) / np.sqrt(2.0 * math.pi * var)
             lik = gk + eps / self._span_in
             gain = (gk / lik) * hv / var
             hm = hm + gain * innov
             hv = hv * (1.0 - gain)
-            like = like * lik
+            like = lik if like is None else like * lik
         return like, hm, hv, foot
+
+    def _usable(self, adc: int | None) -> bool:
+        """A count at either ADC rail (closer than 3.5 in, or nothing seen) says nothing."""
+        return adc is not None and self._adc_ok[0] <= adc <= self._adc_ok[1]
 
     def _measure(self, front_adc: int | None, rear_adc: int | None) -> None:
         """Weight each cell by how well it predicts the readings; update its riding height.

@@ -371,40 +371,36 @@ class FlightGeometry:
     ) -> np.ndarray:  # th: one pitch per cell
         """Height of the contact-line centre C at travel ``s`` and pitch ``th`` (rad): the highest any
         support under a body point or a body segment requires. A flipper whose angle is unknown
-        (``None``) is left out (the chassis alone)."""
+        (``None``) is left out (the chassis alone). The body is a chain of points (rear flipper tip,
+        rear axle, front axle, front flipper tip), all of them in one array op (the tick's cost)."""
         c, sn = np.cos(th), np.sin(th)
         hx, hz = self.half * c, self.half * sn
-        pts = [(-hx, -hz), (hx, hz)]
-        segs = [(0, 1)]
+        xs, zs = [-hx, hx], [-hz, hz]
         lf = self.flipper
         if phi_rear_deg is not None:
-            pr = math.radians(phi_rear_deg)
-            pts.insert(0, (-hx - lf * np.cos(th - pr), -hz - lf * np.sin(th - pr)))
-            segs = [(0, 1), (1, 2)]
+            a = th - math.radians(phi_rear_deg)
+            xs.insert(0, -hx - lf * np.cos(a))
+            zs.insert(0, -hz - lf * np.sin(a))
         if phi_front_deg is not None:
-            pf = math.radians(phi_front_deg)
-            pts.append((hx + lf * np.cos(th + pf), hz + lf * np.sin(th + pf)))
-            segs.append((len(pts) - 2, len(pts) - 1))
-        z = np.full(np.shape(s), -np.inf)
-        for px, pz in pts:
-            z = np.maximum(z, self.height(self._x(s + px)) - pz)
-        # Nosings under each segment, from a window of nosings around C.
+            a = th + math.radians(phi_front_deg)
+            xs.append(hx + lf * np.cos(a))
+            zs.append(hz + lf * np.sin(a))
+        px, pz = np.stack(xs, axis=-1), np.stack(zs, axis=-1)  # (cells, points), relative to C
+        z = (self.height(self._x(s[:, None] + px)) - pz).max(axis=1)
+        # Nosings under each segment of the chain, from a window of nosings around C.
         xc = self._x(s)
         k_lo = np.floor((xc - self.x0 - (self.half + lf)) / self.run) + 1.0
         kk = k_lo[:, None] + np.arange(self._k_span)[None, :]
-        ok = (kk >= 1) & (kk <= self.n)
-        sk = self.f * (self.x0 + (kk - 1.0) * self.run - self.shift) - s[:, None]  # nosing rel. to C
-        zk = kk * self.rise
-        zk = np.where(ok, zk, -np.inf)
-        for i, j in segs:
-            (ax, az), (bx, bz) = pts[i], pts[j]  # arrays of the cells (th is one per cell)
-            dx = bx - ax
-            big = np.abs(dx) > 1e-9
-            slope = np.where(big, (bz - az) / np.where(big, dx, 1.0), 0.0)
-            lo_x, hi_x = np.minimum(ax, bx)[:, None], np.maximum(ax, bx)[:, None]
-            req = zk - (az[:, None] + (sk - ax[:, None]) * slope[:, None])
-            z = np.maximum(z, np.where((sk > lo_x) & (sk < hi_x), req, -np.inf).max(axis=1))
-        return z
+        sk = (self.f * (self.x0 + (kk - 1.0) * self.run - self.shift) - s[:, None])[:, None, :]  # rel. to C
+        zk = np.where((kk >= 1) & (kk <= self.n), kk * self.rise, -np.inf)[:, None, :]
+        ax, az = px[:, :-1, None], pz[:, :-1, None]  # (cells, segments, 1)
+        bx, bz = px[:, 1:, None], pz[:, 1:, None]
+        dx = bx - ax
+        big = np.abs(dx) > 1e-9
+        slope = np.where(big, (bz - az) / np.where(big, dx, 1.0), 0.0)
+        under = (sk > np.minimum(ax, bx)) & (sk < np.maximum(ax, bx))
+        req = np.where(under, zk - (az + (sk - ax) * slope), -np.inf)
+        return np.maximum(z, req.max(axis=(1, 2)))
 
     def beams(
         self,
@@ -417,45 +413,36 @@ class FlightGeometry:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(range in, meets a riser, horizontal travel s of the beam's foot on the contact line) of a
         beam ``offset_in`` along the chassis from C, cast from ``height_in`` above the contact line,
-        perpendicular to the chassis (gamma = 90 deg), for each cell; ``max_in`` where nothing is hit."""
+        perpendicular to the chassis (gamma = 90 deg), for each cell; ``max_in`` where nothing is hit.
+        Any shapes that broadcast (both beams at once: ``offset_in`` of shape (2, 1))."""
         c, sn = np.cos(th), np.sin(th)
         s_foot = s + offset_in * c
         ps, pz = s_foot - height_in * sn, z + offset_in * sn + height_in * c
         px, dx, dz = self._x(ps), self.f * sn, -c
+        px, dx, dz = np.broadcast_arrays(px, dx, dz)
         x_end = px + dx * max_in
         xa = np.minimum(px, x_end)
         span = float(np.max(np.abs(dx))) * max_in if np.size(dx) else 0.0
         kn = math.ceil(span / self.run) + 3
         # The surface under the span's near end (0 = floor, n = landing), then the next ones.
         k0 = np.where(xa < self.x0, 0.0, np.clip(np.floor((xa - self.x0) / self.run) + 1.0, 0.0, self.n))
-        kk = k0[:, None] + np.arange(kn)[None, :]  # surfaces: tread kk (0 = floor), riser kk
-        pxc, pzc, dxc, dzc = px[:, None], pz[:, None], dx[:, None], dz[:, None]
+        kk = k0[..., None] + np.arange(kn)  # surfaces: tread kk (0 = floor), riser kk
+        pxc, pzc, dxc, dzc = px[..., None], pz[..., None], dx[..., None], dz[..., None]
         # Treads and the floor / landing.
-        tread = (kk >= 0) & (kk <= self.n)
         st = (kk * self.rise - pzc) / dzc
         xt = pxc + dxc * st
         left = np.where(kk <= 0, -np.inf, self.x0 + (kk - 1.0) * self.run)
         right = np.where(kk <= 0, self.x0, np.where(kk >= self.n, np.inf, self.x0 + kk * self.run))
-        st = np.where(tread & (st >= 0.0) & (xt >= left) & (xt <= right), st, np.inf)
+        st = np.where((kk <= self.n) & (st >= 0.0) & (xt >= left) & (xt <= right), st, np.inf)
         # Risers.
-        riser_ok = (kk >= 1) & (kk <= self.n)
-        safe_dx = np.where(np.abs(dxc) > 1e-12, dxc, 1e-12)
-        sr = (self.x0 + (kk - 1.0) * self.run - pxc) / safe_dx
+        vertical = np.abs(dxc) <= 1e-12
+        sr = (self.x0 + (kk - 1.0) * self.run - pxc) / np.where(vertical, 1e-12, dxc)
         zr = pzc + dzc * sr
-        sr = np.where(
-            riser_ok
-            & (np.abs(dxc) > 1e-12)
-            & (sr >= 0.0)
-            & (zr >= (kk - 1.0) * self.rise)
-            & (zr <= kk * self.rise),
-            sr,
-            np.inf,
-        )
-        t_best, r_best = st.min(axis=1), sr.min(axis=1)
-        on_riser = r_best < t_best
+        on_face = (zr >= (kk - 1.0) * self.rise) & (zr <= kk * self.rise)
+        sr = np.where((kk >= 1) & (kk <= self.n) & ~vertical & (sr >= 0.0) & on_face, sr, np.inf)
+        t_best, r_best = st.min(axis=-1), sr.min(axis=-1)
         r = np.minimum(t_best, r_best)
-        r = np.where(r <= max_in, r, max_in)
-        return r, on_riser.astype(float), s_foot
+        return np.where(r <= max_in, r, max_in), (r_best < t_best).astype(float), s_foot
 
     def nosings_passed(self, s_foot: np.ndarray) -> np.ndarray:
         """Nosings at or behind travel ``s_foot`` (the world's ``ir_nosings_passed`` for the foot)."""
