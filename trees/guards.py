@@ -113,8 +113,9 @@ class StairCounterGuard(IPDBehaviour):
 class ClimbEvidence:
     """What the behaviour has seen of the flight, for the checks that end it (``EvidenceAgrees``)
     and the wrong-place tests: travel dead-reckoned along the tracks (inches), the pitch extremes
-    read, the count's history. Percepts may bring their own odometry (``travel_in``, from a
-    stair-position estimator with slip); then that is used instead of the commanded drive."""
+    read, the count's history. The travel is the commanded drive's under either counter, never the
+    stair-position estimator's ``flight_distance_in``: the estimator's count *is* its position on the
+    flight, so its distance would always agree with its count, and the check would test nothing."""
 
     travel_in: float = 0.0
     max_pitch_deg: float | None = None
@@ -159,10 +160,7 @@ class EvidenceGuard(IPDBehaviour):
         commanded = 0.0 if self.read(CMD_STOP, False) else float(self.read(CMD_DRIVE, 0.0) or 0.0)
         self._delay.append(commanded)
         in_force = self._delay.popleft()
-        own = getattr(p, "travel_in", None)  # a stair-position estimator's odometry, when Percepts bring it
-        if own is not None:
-            e.travel_in = float(own)
-        elif self._t is not None:
+        if self._t is not None:
             e.travel_in += abs(in_force) / 100.0 * self.profile.max_speed_in_s * (p.t - self._t)
         self._t = p.t
         if p.pitch_deg is not None:

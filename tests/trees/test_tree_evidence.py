@@ -216,3 +216,23 @@ def test_front_tracks_go_in_line_only_once_the_body_lies_on_the_stair_line():
     truth = at_stage_3[0]
     assert truth.pitch_deg > 0.85 * params.pitch_deg  # truly on the line: the TCM2 read only 20
     assert truth.rear_axle_x_in > 0.0  # the rear axle is past riser 1
+
+
+@pytest.mark.parametrize("counter", ["rules", "estimator"])
+def test_the_travel_evidence_is_the_drive_under_either_counter(board, counter):
+    """The travel that ``EvidenceAgrees`` checks the count against is dead-reckoned from the drive,
+    never the estimator's own flight distance (its count is its position: they always agree)."""
+    from ipd.core.halting import lead_s
+    from ipd.trees.guards import EvidenceGuard
+
+    node = board.bind(EvidenceGuard("evidence", ANDROS))
+    board.set("cmd/drive_pct", 50.0)
+    extra = {} if counter == "rules" else {"flight_phase": "on_flight", "step_confidence": 0.9}
+    dt, ticks = ANDROS.tick_s, 100
+    for k in range(ticks):
+        # the estimator's distance runs at 10x the drive: if it were read, the travel would show it
+        far = 10 * k * dt * 0.5 * ANDROS.max_speed_in_s if counter == "estimator" else None
+        board.tick(node, t=k * dt, counter=counter, flight_distance_in=far, **extra)
+    lag = max(1, round(lead_s(ANDROS) / dt))  # the drive acts this many ticks after it is written
+    expected = (ticks - lag) * dt * 0.5 * ANDROS.max_speed_in_s
+    assert board.get("evidence/climb").travel_in == pytest.approx(expected, abs=1e-6)
