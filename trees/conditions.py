@@ -359,6 +359,11 @@ apart (dead reckoning through the lag model is within 0.15 step of it on the kin
 flights). Gravity only slides the robot down the flight, and commanded travel cannot see a slide:
 climbing, a slide adds travel without progress, so the upper bound holds only while the count never
 went down; descending, a slide makes way without travel, so only the upper bound holds."""
+WHOLE_INCH_IN = 0.5
+"""Set Behavior carries rise and run in whole inches (thesis table 3-4): the flight's true rise and
+run are each within this of them, the same on every step, so the travel between the first and the
+N-th step lies between (N - 1) steps of the shortest and of the longest step they allow (on long
+flights that range, not the dead reckoning, is what limits the check)."""
 PEAK_FRACTION = 0.5
 """The pitch must have reached half the pitch the flight gives the body (capped to the
 inclinometer's range): a 2-step flight tops out at 14-17 deg, a long one at beta."""
@@ -377,7 +382,8 @@ class EvidenceAgrees(IPDBehaviour):
     was climbed (``direction`` +1) or descended (-1): the count is N; the pitch went to the flight's
     (``PEAK_FRACTION`` of ``expected_body_pitch_deg``, capped to the inclinometer's range) and came
     back (level, ``LEVEL_DEG``); the travel between the first and the N-th step matches (N - 1) step
-    lengths (``TRAVEL_TOLERANCE_STEPS``). Otherwise FAILURE naming what disagreed, with a stop."""
+    lengths (``TRAVEL_TOLERANCE_STEPS``, with the whole-inch rise and run's ``WHOLE_INCH_IN``).
+    Otherwise FAILURE naming what disagreed, with a stop."""
 
     READS = (PERCEPTS, EVIDENCE, COUNTER_STEPS, STAIR_STEPS, STAIR_PITCH)
     WRITES = (CMD_STOP,)
@@ -412,15 +418,20 @@ class EvidenceAgrees(IPDBehaviour):
         if steps > 1 and e.travel_at_first_step is not None and e.travel_at_max_steps is not None:
             between = e.travel_at_max_steps - e.travel_at_first_step
             self.travel_between_in = between
-            expected, tol = (steps - 1) * self.step_length_in, TRAVEL_TOLERANCE_STEPS * self.step_length_in
-            short, long = between < expected - tol, between > expected + tol
+            rise, run, tol = (
+                self.params.rise_in,
+                self.params.run_in,
+                TRAVEL_TOLERANCE_STEPS * self.step_length_in,
+            )
+            r = WHOLE_INCH_IN
+            least = (steps - 1) * math.hypot(max(rise - r, 0.0), max(run - r, 0.0)) - tol
+            most = (steps - 1) * math.hypot(rise + r, run + r) + tol
+            short, long = between < least, between > most
             # gravity only slides the robot down: climbing, a slide adds travel (the tracks turn
             # without progress), so only "short" is certain and "long" counts without a slide back;
             # descending, a slide makes way without travel, so only "long" is certain
             if (short and self.direction > 0) or (long and (self.direction < 0 or e.steps_taken_off == 0)):
-                why = (
-                    f"travel {between:.0f} in from step 1 to step {steps}, not {expected:.0f} +- {tol:.0f} in"
-                )
+                why = f"travel {between:.0f} in from step 1 to step {steps}, not {least:.0f}-{most:.0f} in"
                 return self._refuse(why)
         self.feedback_message = f"evidence agrees: {steps} steps, peak {seen:+.1f} deg, level"
         return Status.SUCCESS

@@ -134,8 +134,8 @@ def test_evidence_agrees_on_a_clean_ascent(board):
         ({}, 11, 0.5, "count 11 is not the flight's 12 steps"),
         ({"max_pitch_deg": 6.0}, 12, 0.5, "the pitch never reached the flight's"),
         ({}, 12, 9.0, "the body is not level at the end"),
-        ({"travel_at_max_steps": 30.0 + 10 * FLIGHT.step_length_in}, 12, 0.5, "travel 130 in from step 1"),
-        ({"travel_at_max_steps": 30.0 + 12 * FLIGHT.step_length_in}, 12, 0.5, "travel 156 in from step 1"),
+        ({"travel_at_max_steps": 30.0 + 9 * FLIGHT.step_length_in}, 12, 0.5, "travel 117 in from step 1"),
+        ({"travel_at_max_steps": 30.0 + 13 * FLIGHT.step_length_in}, 12, 0.5, "travel 169 in from step 1"),
     ],
 )
 def test_evidence_disagrees_names_the_reason_and_stops(board, kw, counted, pitch, why):
@@ -160,6 +160,23 @@ def test_a_slide_back_only_keeps_the_travel_bound_gravity_allows(board):
 
 def test_travel_tolerance_tells_one_step_from_none():
     assert 0.0 < TRAVEL_TOLERANCE_STEPS < 1.0
+
+
+def test_the_travel_allows_for_whole_inch_rise_and_run(board):
+    """A flight of 8.1 x 9.51 in, 18 steps, is given as 8 x 10 in: its true travel from step 1 to 18
+    (17 true steps, 212 in) is 6 in short of 17 steps of 12.8 in, and is no miscount; two steps off
+    still are, as on a 12-step flight one step off (below) is not."""
+    given, true_step = StairParams(8.0, 10.0, 18, 0.0), math.hypot(8.1, 9.51)
+    board.set("stair/pitch_deg", given.pitch_deg)
+    board.set("stair/steps", 18)
+    board.set("counter/steps", 18)
+    for travelled, ok in ((17 * true_step, True), (15 * true_step, False), (19 * true_step, False)):
+        ev = _evidence(
+            steps=18, max_steps=18, travel_at_first_step=30.0, travel_at_max_steps=30.0 + travelled
+        )
+        board.set("evidence/climb", ev)
+        node = board.bind(EvidenceAgrees("check", 1, given))
+        assert (board.tick(node, pitch_deg=0.5) is Status.SUCCESS) is ok, node.feedback_message
 
 
 # -- the inclinometer saturates: pitch triggers still fire --------------------------------------------

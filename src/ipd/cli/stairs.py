@@ -5,7 +5,8 @@ TRACE is a CSV with a header holding at least ``t`` (s), ``front_adc``, ``rear_a
 one row per 20 Hz sample; other columns are ignored (a trace has no drive hint and no pitch).
 ``--descend`` arms end of world (the landing edge counts as step 1). ``--counter estimator`` runs
 the stair-position estimator, which needs the flight: ``--stairs RISE,RUN,STEPS`` (inches, as Set
-Behavior gives them); without it the rules count and a one-line note on stderr says so.
+Behavior gives them); without it the rules count (a one-line note on stderr says so when
+``--counter estimator`` was asked for; the profile's default counter falls back silently).
 ``--on-flight``: the trace starts on the flight, its place within a step unknown (the count is
 then relative to the start). A bad file or argument: one line naming the problem, exit 2.
 """
@@ -118,7 +119,7 @@ def run(args: argparse.Namespace) -> int:
     perception.reset(
         "descend" if args.descend else "ascend", stairs, "on_flight" if args.on_flight else "approach"
     )
-    if perception.fallback:
+    if perception.fallback and args.counter == "estimator":  # asked for, not the profile's default
         print(f"ipd stairs: counting by the rules: {perception.fallback} (give --stairs)", file=sys.stderr)
     events = []
     eow_t = None

@@ -197,8 +197,9 @@ class PlatformProfile:
     dwt_rear: DWTCalibration = field(default_factory=DWTCalibration)
     stair_counter: StairCounterTuning = field(default_factory=StairCounterTuning)
     stair_estimator: StairEstimatorTuning = field(default_factory=StairEstimatorTuning)
-    # Which stair counter Perception runs: "estimator" (issue 12) or "rules" (issue 3's rule pile).
-    counter: str = "rules"
+    # Which stair counter Perception runs: "estimator" (issue 12) or "rules" (issue 3's rule pile,
+    # still selectable and the fallback when the flight is not known). docs/stair_counter.md.
+    counter: str = "estimator"
     flipper_poses: FlipperPoses = field(default_factory=FlipperPoses)  # thesis 3.2.4-3.2.7
     heading_median_window: int = 3  # thesis 2.3.3: 3 cycles, 0.15 s
     # The TCM2-20's biaxial electrolytic inclinometer (thesis 2.3.3) reads pitch and roll within
