@@ -270,6 +270,7 @@ class StairEstimator:
         # flight (speed up to the profile's top speed), the rounded dimensions (their error grows
         # with the depth below the stair line) and the overhang (on riser hits).
         self._depth = params.rise_in * params.run_in / math.hypot(params.rise_in, params.run_in)
+        self._beta_deg = math.degrees(math.atan2(params.rise_in, params.run_in))
         self._pos_sd2 = (p.max_speed_in_s * tu.sample_age_s) ** 2 / 3.0 + m.cell_in**2 / 12.0
         self._r_static = tu.texture_rms_in**2
         f = 1 if direction == "ascend" else -1
@@ -400,7 +401,12 @@ class StairEstimator:
         if abs(abs(z) - lim) > tu.pitch_resolution_deg:
             return [reading]
         sign = 1.0 if z > 0 else -1.0
-        return [reading, np.radians(sign * np.maximum(sign * plank, abs(z)))]
+        # Beyond the rail, the body may be anywhere up to the flight's pitch (beta): while it pitches
+        # onto the flight or over the edge the world's chain is not the flight's pose, so thirds of
+        # the way from the rail to beta stand beside it.
+        span = max(self._beta_deg - abs(z), 0.0)
+        between = [np.full(hi - lo, math.radians(sign * (abs(z) + f * span))) for f in (1 / 3, 2 / 3)]
+        return [reading, np.radians(sign * np.maximum(sign * plank, abs(z))), *between]
 
     def _beams_like(
         self, s: np.ndarray, th: np.ndarray, lo: int, hi: int, adcs: tuple[int | None, int | None]
