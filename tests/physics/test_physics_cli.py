@@ -21,9 +21,10 @@ def ipd(*args: str, timeout: float = 1200.0) -> subprocess.CompletedProcess[str]
 @pytest.mark.parametrize(
     "args, message",
     [
-        (["--overhang", "1.0"], "need --world physics"),
+        (["--friction", "0.8"], "need --world physics"),  # --overhang shapes the kinematic beams too
+        (["--world", "physics", "--texture", "0.02"], "no surface texture"),
         (["--world", "physics", "--overhang", "3"], "overhang"),
-        (["--world", "physics", "--nosing-radius", "2"], "nosing radius"),
+        (["--world", "physics", "--nosing-radius", "2"], "nosing-radius"),
         (["--world", "cartoon"], "invalid choice"),
         (["--video", "climb.avi"], "expected a .gif or .mp4"),
     ],
