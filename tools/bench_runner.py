@@ -3,8 +3,11 @@
 The whole controller (decode, lifecycle, perception, tree) runs on the simulated robot on the real
 deadline loop of ``ipd.service.tickloop.TickLoop`` for N minutes of wall time (speed 1: the service's real
 timing). It is kept busy: whenever the IPD is idle, a fresh simulated world is placed for the next
-direction and a Set Behavior (alternating ascend and descend, 12 steps) arrives as a JAUS datagram,
-and a Query Component Status arrives every tick, so every tick decodes and answers a message.
+direction and a Set Behavior (alternating ascend and descend, each on a flight not seen for 36
+starts, so the stair-position estimator's flight model is built for every one) arrives as a JAUS
+datagram, through the service's ``DatagramQueue``, which has the model built off the tick
+(``Controller.preparation``, ``off_the_tick``) before the tick that starts the behaviour; a Query
+Component Status arrives every tick, so every tick decodes and answers a message.
 Everything a behaviour start needs is imported with the controller (nothing is imported inside a
 tick); ``start_tick_ms``: the wall time of ``Controller.step`` on the ticks a behaviour started on,
 ``start_tick_cpu_ms`` its thread CPU time there; ``step_cpu_ms``: its thread CPU time on every tick
@@ -17,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import concurrent.futures
 import json
 import os
 import platform
@@ -29,11 +33,13 @@ from ipd.core.profile import ANDROS
 from ipd.core.stair_geometry import StairParams
 from ipd.hardware.sim import SimulatedRobot
 from ipd.service.controller import Controller, Inbound
+from ipd.service.server import DatagramQueue, off_the_tick
 from ipd.service.tickloop import TickLoop
 
 OCU = jc.Address(2, 1, 40, 1)
 IPD = jc.Address(1, 1, 99, 1)
-STAIRS = StairParams(7, 11, 12, 0.0)
+# 3 x 4 x 3 = 36 flights, cycled: more than the flight-model cache holds, so every start builds one.
+FLIGHTS = [StairParams(r, u, n, 0.0) for n in (10, 11, 12) for u in (9, 10, 11, 12) for r in (6, 7, 8)]
 
 
 class CyclingWorld:
@@ -47,7 +53,8 @@ class CyclingWorld:
 
     def place(self, t: float) -> str:
         self.direction = "ascend" if self.direction == "descend" else "descend"
-        self.robot = SimulatedRobot(STAIRS, self.direction, ANDROS, seed=self.behaviours)
+        self.flight = FLIGHTS[self.behaviours % len(FLIGHTS)]
+        self.robot = SimulatedRobot(self.flight, self.direction, ANDROS, seed=self.behaviours)
         self.t0 = t
         self.behaviours += 1
         return self.direction
@@ -66,8 +73,8 @@ class CyclingWorld:
         pass
 
 
-def _datagram(message, t: float, ack: int = 0) -> Inbound:
-    return Inbound(t, jc.encode(message, destination=IPD, source=OCU, ack_nak=ack), "127.0.0.1:9", "opc")
+def _datagram(message, ack: int = 0) -> bytes:
+    return jc.encode(message, destination=IPD, source=OCU, ack_nak=ack)
 
 
 def main() -> int:
@@ -97,32 +104,48 @@ def main() -> int:
 
     controller.step = timed_step  # type: ignore[method-assign]
 
+    preparer = concurrent.futures.ThreadPoolExecutor(max_workers=1, thread_name_prefix="ipd-prepare")
+    queue: DatagramQueue
+    peer = ("127.0.0.1", 9)
+    starts_asked = [0, 0]  # the starts seen when the last Set Behavior was sent, plus one; its tick
+
     def drain() -> list[Inbound]:
-        t = loop.t
-        inbox = [_datagram(jc.QueryComponentStatus(), t)]
-        if controller.lifecycle.idle and loop.k > 2:
-            direction = world.place(t)
-            behaviour = 1 if direction == "ascend" else 2
-            inbox.append(_datagram(jc.RequestComponentControl(authority_code=6), t))
-            inbox.append(
-                _datagram(
-                    jc.SetBehavior(
-                        behavior=behaviour,
-                        presence_vector=0b10111,
-                        parameter_1=7,
-                        parameter_2=11,
-                        parameter_3=12,
-                        parameter_5=0.0,
-                    ),
-                    t,
-                    ack=1,
-                )
+        queue.put(_datagram(jc.QueryComponentStatus()), peer)
+        # A Set Behavior sent is held while its flight's model is built: wait for it to start
+        # (or 5 s, should it be refused) before sending the next.
+        waiting = len(start_ticks_s) == starts_asked[0] - 1 and loop.k - starts_asked[1] < 100
+        if controller.lifecycle.idle and loop.k > 2 and not waiting:
+            starts_asked[:] = [len(start_ticks_s) + 1, loop.k]
+            direction = world.place(loop.t)
+            f = world.flight
+            queue.put(_datagram(jc.RequestComponentControl(authority_code=6)), peer)
+            behaviour = jc.SetBehavior(
+                behavior=1 if direction == "ascend" else 2,
+                presence_vector=0b10111,
+                parameter_1=int(f.rise_in),
+                parameter_2=int(f.run_in),
+                parameter_3=f.steps,
+                parameter_5=0.0,
             )
-        return inbox
+            queue.put(_datagram(behaviour, ack=1), peer)
+        return queue.drain()
+
+    async def run(ticks: int):
+        nonlocal queue
+        queue = DatagramQueue(
+            loop.now,
+            screen=controller.screen,
+            prepare=controller.preparation,
+            defer=off_the_tick(asyncio.get_running_loop(), preparer),
+        )
+        try:
+            return await loop.run(asyncio.Event(), max_ticks=ticks)
+        finally:
+            preparer.shutdown(wait=False)
 
     loop = TickLoop(controller, world, tick_s=ANDROS.tick_s, virtual_time=True, speed=args.speed, drain=drain)
     ticks = int(args.minutes * 60 * ANDROS.tick_hz)
-    stats = asyncio.run(loop.run(asyncio.Event(), max_ticks=ticks))
+    stats = asyncio.run(run(ticks))
     summary = stats.summary()
     completes = controller.counters.get("accepted", 0)
     print(
@@ -146,6 +169,7 @@ def main() -> int:
                     "p99": round(sorted(step_cpu_s)[int(0.99 * (len(step_cpu_s) - 1))] * 1000, 3),
                 },
                 "commands_accepted": completes,
+                "prepared_off_the_tick": queue.prepared,
                 **summary,
                 "machine": {
                     "python": sys.version.split()[0],

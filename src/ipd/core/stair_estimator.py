@@ -209,6 +209,31 @@ def flight_model(
     return FlightModel(xs, cell, d0, riser, slope, pitch, count, phase, axle, steps, shift)
 
 
+def prepare(
+    profile: PlatformProfile, params: StairParams, direction: Direction, start: Start = "approach"
+) -> FlightModel:
+    """The flight model :meth:`StairEstimator.reset` will use for this flight, built now (cached).
+
+    Building it takes tens of milliseconds of CPU, more than a 50 ms tick can spare, so the service
+    calls this off the tick when a Set Behavior arrives (``Controller.preparation``); the tick's
+    reset then finds it in the cache. The same arguments give the same model either way."""
+    tu = profile.stair_estimator
+    steps = params.steps + (4 if start == "on_flight" else 0)  # room to count on from the middle
+    return flight_model(
+        float(params.rise_in),
+        float(params.run_in),
+        int(steps),
+        direction,
+        profile.chassis_length_in,
+        profile.ir_front_x_in,
+        profile.ir_rear_x_in,
+        tu.approach_in,
+        tu.beyond_in,
+        tu.cell_in,
+        profile.flipper_length_in,
+    )
+
+
 class StairEstimator:
     """The grid filter; ``reset`` with the flight, then ``update`` once a tick."""
 
@@ -235,19 +260,7 @@ class StairEstimator:
         the flight, the place within a step unknown: counts are then relative to the start)."""
         p, tu = self.profile, self.tuning
         steps = params.steps + (4 if start == "on_flight" else 0)  # room to count on from the middle
-        m = flight_model(
-            float(params.rise_in),
-            float(params.run_in),
-            int(steps),
-            direction,
-            p.chassis_length_in,
-            p.ir_front_x_in,
-            p.ir_rear_x_in,
-            tu.approach_in,
-            tu.beyond_in,
-            tu.cell_in,
-            p.flipper_length_in,
-        )
+        m = prepare(p, params, direction, start)
         self.model, self.direction = m, direction
         n, nm = len(m.s), len(self.speeds)
         if start == "approach":

@@ -33,9 +33,10 @@ the configuration event sent when the node shuts down.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -43,6 +44,7 @@ import jaus_codec as jc
 from ipd.core.frames import STOP, ActuatorCommand, SensorFrame
 from ipd.core.perception import Perception, Percepts, drive_sign
 from ipd.core.profile import ANDROS, PlatformProfile
+from ipd.core.stair_estimator import prepare as prepare_flight
 from ipd.core.stair_geometry import StairParams
 from ipd.service.access import AllowList
 from ipd.service.behaviours import BEHAVIOURS, WRENCH_PV, running_code, secondary_status
@@ -50,7 +52,7 @@ from ipd.service.discovery import Discovery, DiscoveryConfig, Received
 from ipd.service.endpoint import ACK, ACK_NAK_REQUIRED, NAK, Endpoint, Inbound, Outbound, Screened
 from ipd.service.lifecycle import Lifecycle
 from ipd.service.node import GLOBAL_POSE_SENSOR, IPD, PRIMITIVE_DRIVER, Node
-from ipd.service.supervisor import RunningBehaviour, Supervisor
+from ipd.service.supervisor import RunningBehaviour, Supervisor, stair_target
 from ipd.service.tick_record import controller_fields
 from jaus_codec import Address
 
@@ -253,6 +255,26 @@ class Controller:
         if not self.routes(header.destination):
             return Screened("unroutable")
         return self.endpoint.screen(header, message, data, peer, framing, t)
+
+    def preparation(self, data: bytes) -> Callable[[], object] | None:
+        """What a behaviour this datagram would start needs built before its tick, as a call the
+        service runs off the tick (``DatagramQueue``), or None. A Set Behavior of a stair behaviour
+        with the stair-position estimator needs the flight's model (tens of ms of CPU, more than a
+        tick can spare: ``ipd.core.stair_estimator.prepare``); the tick then finds it cached. Pure
+        and idempotent: replay, which never calls it, builds the same model in the tick."""
+        if self.profile.counter != "estimator":
+            return None
+        try:
+            _, message = jc.decode(data)
+        except jc.DecodeError:
+            return None
+        if not isinstance(message, jc.SetBehavior):
+            return None
+        target = stair_target(message)
+        if isinstance(target, str) or target[0].perception_mode is None:
+            return None
+        behaviour, params = target
+        return functools.partial(prepare_flight, self.profile, params, behaviour.perception_mode)
 
     @property
     def shut_down(self) -> bool:

@@ -13,6 +13,7 @@ writer thread, so a slow terminal or disk never stalls the tick.
 from __future__ import annotations
 
 import asyncio
+import concurrent.futures
 import contextlib
 import ipaddress
 import json
@@ -160,7 +161,13 @@ class DatagramQueue:
     flood fill the disk and rotate the start of a recording away. It is counted (``junk``), and the
     tick line says how many and keeps a bounded sample (:meth:`annotate`): the first
     ``SAMPLE_BYTES`` of the first ``SAMPLE_PER_S`` of each second. The log says so at most once a
-    second, with the counts."""
+    second, with the counts.
+
+    With ``prepare`` (``Controller.preparation``) and ``defer`` (:func:`off_the_tick`), a datagram
+    whose behaviour needs something built first (a flight's model) is held, with every datagram
+    after it in arrival order, until ``defer`` has built it off the tick: the tick that starts the
+    behaviour then finds it ready and keeps its 50 ms. Nothing the tick sees changes but when.
+    """
 
     SAMPLE_PER_S = 8
     SAMPLE_BYTES = 16  # a JAUS header (16 bytes, RA 3.3) and no more
@@ -170,11 +177,18 @@ class DatagramQueue:
         clock: Callable[[], float],
         limit: int = QUEUE_LIMIT,
         screen: Callable[[bytes, str, str, float], Screened | None] | None = None,
+        prepare: Callable[[bytes], Callable[[], object] | None] | None = None,
+        defer: Callable[[Callable[[], object], Callable[[BaseException | None], None]], None] | None = None,
     ) -> None:
         self.clock = clock
         self.limit = limit
         self.screen = screen
+        self.prepare = prepare if defer is not None else None
+        self.defer = defer
         self.items: deque[Inbound] = deque()
+        self.held: deque[Inbound] = deque()  # behind a preparation still running, in arrival order
+        self.preparing = False
+        self.prepared = 0  # preparations finished
         self.overflow = 0
         self.received = 0
         self.junk: Counter[str] = Counter()  # since start, by reason
@@ -189,7 +203,7 @@ class DatagramQueue:
         """Queue a datagram's messages for the next tick; returns the replies to send now (the
         NAKs of screened commands that asked for one)."""
         self.received += 1
-        if len(self.items) >= self.limit:
+        if len(self.items) + len(self.held) >= self.limit:
             self.overflow += 1
             return []
         try:
@@ -200,12 +214,38 @@ class DatagramQueue:
         for data in messages:
             verdict = self.screen(data, peer, str(framing), t) if self.screen is not None else None
             if verdict is None:
-                self.items.append(Inbound(t, data, peer, str(framing)))
+                self._take(Inbound(t, data, peer, str(framing)))
                 continue
             self._drop(verdict.why, t, peer, data)
             if verdict.reply is not None:
                 replies.append(verdict.reply)
         return replies
+
+    def _take(self, item: Inbound) -> None:
+        """For the next tick, or held behind a preparation (its own, or one still running)."""
+        if self.preparing:
+            self.held.append(item)
+            return
+        work = self.prepare(item.data) if self.prepare is not None else None
+        if work is None:
+            self.items.append(item)
+            return
+        assert self.defer is not None
+        self.preparing = True
+        self.held.append(item)
+        self.defer(work, self._prepared)
+
+    def _prepared(self, error: BaseException | None) -> None:
+        """A preparation ended (called on the event loop): its datagram, then those held behind it,
+        go on to the tick. A preparation that failed only leaves the tick to build it (and report)."""
+        self.preparing = False
+        self.prepared += 1
+        if error is not None:
+            structlog.get_logger("ipd").warning("preparation_failed", error=repr(error))
+        held, self.held = self.held, deque()
+        self.items.append(held.popleft())
+        for item in held:
+            self._take(item)
 
     def _drop(self, why: str, t: float, peer: str, data: bytes) -> None:
         self.junk[why] += 1
@@ -239,6 +279,19 @@ class DatagramQueue:
         items = list(self.items)
         self.items.clear()
         return items
+
+
+def off_the_tick(
+    loop: asyncio.AbstractEventLoop, executor: concurrent.futures.Executor
+) -> Callable[[Callable[[], object], Callable[[BaseException | None], None]], None]:
+    """``DatagramQueue``'s ``defer``: run the work on ``executor`` (a thread, not the loop the
+    tick runs on) and call ``done(error)`` back on the loop."""
+
+    def defer(work: Callable[[], object], done: Callable[[BaseException | None], None]) -> None:
+        future = loop.run_in_executor(executor, work)
+        future.add_done_callback(lambda f: done(None if f.cancelled() else f.exception()))
+
+    return defer
 
 
 class JausProtocol(asyncio.DatagramProtocol):
@@ -406,7 +459,13 @@ class Service:
         self.loop_ = tick
         http = await self.http.start() if self.http is not None else None
         observed = {o.name: await o.start() for o in self.observers}
-        inbox = self.inbox = DatagramQueue(tick.now, screen=self.controller.screen)
+        preparer = concurrent.futures.ThreadPoolExecutor(max_workers=1, thread_name_prefix="ipd-prepare")
+        inbox = self.inbox = DatagramQueue(
+            tick.now,
+            screen=self.controller.screen,
+            prepare=self.controller.preparation,
+            defer=off_the_tick(loop, preparer),
+        )
         tick.drain = inbox.drain
         try:
             transport, protocol = await loop.create_datagram_endpoint(
@@ -453,6 +512,7 @@ class Service:
             for sig in (signal.SIGINT, signal.SIGTERM):
                 loop.remove_signal_handler(sig)
             transport.close()
+            preparer.shutdown(wait=False, cancel_futures=True)
             if self.trace is not None:
                 # The STOP written on the way out is not a tick (the controller did not compute it,
                 # replay could not reproduce it): the end line says it was sent.

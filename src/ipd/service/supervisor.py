@@ -287,20 +287,11 @@ class Supervisor:
         if request.component != IPD:
             return "Set Behavior goes to the IPD (99)"
         m = request.message
-        behaviour = BY_BEHAVIOR.get(m.behavior)
-        if behaviour is None:
-            return f"behaviour {m.behavior} is not defined on this platform ({_DEFINED})"
-        pv = m.presence_vector or 0
-        missing = [
-            k for k in STAIR_PARAMETERS if not pv & (1 << (k - 1)) or getattr(m, f"parameter_{k}") is None
-        ]
-        if missing:
-            return f"parameter {missing[0]} is required (1 rise in, 2 run in, 3 steps, 5 heading deg)"
+        target = stair_target(m)
+        if isinstance(target, str):
+            return target
+        behaviour, params = target
         rise, run, steps, heading = m.parameter_1, m.parameter_2, m.parameter_3, m.parameter_5
-        try:
-            params = StairParams.checked(rise, run, steps, heading, whole_inches=True)
-        except InvalidStairs as exc:
-            return str(exc)
         if self.lifecycle.top != "Ready":
             return f"not allowed in state {self.lifecycle.state}"
         echo = {"parameter_1": rise, "parameter_2": run, "parameter_3": steps, "parameter_5": heading}
@@ -336,6 +327,24 @@ class Supervisor:
         pv = _BEHAVIOR_REPORT_PV & wanted
         present = {k: v for k, v in values.items() if pv & (1 << (int(k.rsplit("_", 1)[1]) - 1))}
         return jc.ReportBehavior(behavior=behavior, presence_vector=pv, **present)
+
+
+def stair_target(m: jc.SetBehavior) -> tuple[BehaviourKind, StairParams] | str:
+    """The behaviour and the flight a Set Behavior asks for, or why it cannot be run."""
+    behaviour = BY_BEHAVIOR.get(m.behavior)
+    if behaviour is None:
+        return f"behaviour {m.behavior} is not defined on this platform ({_DEFINED})"
+    pv = m.presence_vector or 0
+    missing = [k for k in STAIR_PARAMETERS if not pv & (1 << (k - 1)) or getattr(m, f"parameter_{k}") is None]
+    if missing:
+        return f"parameter {missing[0]} is required (1 rise in, 2 run in, 3 steps, 5 heading deg)"
+    try:
+        params = StairParams.checked(
+            m.parameter_1, m.parameter_2, m.parameter_3, m.parameter_5, whole_inches=True
+        )
+    except InvalidStairs as exc:
+        return str(exc)
+    return behaviour, params
 
 
 def _failed_node(rows: list[dict[str, Any]]) -> str | None:
