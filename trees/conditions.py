@@ -260,6 +260,33 @@ class BodyOnStairLine(_PitchWait):
         return tilted and since is not None and since >= reach
 
 
+TILT_HOLD_S = 0.5
+"""A pitch out of the level band counts as the ground's shape only once it has held this long. The
+TCM2's fluid inclinometer reads the direction of the specific force (gravity less acceleration), so
+while the speed changes it errs by atan(a / g): a 220 kg robot starting or stopping (the command acts
+after the 0.2 s actuation lag, thesis 5, and the belts take a few tenths of a second to reach it)
+reads 3-5 deg off its true pitch for 0.1-0.4 s. A riser lifting the nose, or a landing edge dropping
+it, holds the pitch out of the band for seconds (a 6 in rise at 20 % of 8 in/s: ~4 s)."""
+
+
+class Held:
+    """Whether a condition has held for ``hold_s`` (reset the moment it does not)."""
+
+    def __init__(self, hold_s: float) -> None:
+        self.hold_s = hold_s
+        self.since: float | None = None
+
+    def reset(self) -> None:
+        self.since = None
+
+    def update(self, t: float, now: bool) -> bool:
+        if not now:
+            self.since = None
+            return False
+        self.since = t if self.since is None else self.since
+        return t - self.since >= self.hold_s
+
+
 APPROACH_MAX_IN = 60.0
 """How far the front axle may be from riser 1 (ascend) or the landing edge (descend) when Set
 Behavior is given: the thesis's critical length, 1.5 x the 40 in robot length (3.2.3). Beyond it the
@@ -278,9 +305,9 @@ def floor_dropped_in(profile: PlatformProfile) -> float:
 
 class FlightAhead(IPDBehaviour):
     """Ascending, before the flight: SUCCESS once a flight is seen (the pitch has risen out of the
-    level band); FAILURE with the reason if, instead, the ground falls away
+    level band for ``TILT_HOLD_S``); FAILURE with the reason if, instead, the ground falls away
     ahead (the front beam reads the floor farther than the end-of-world jump beyond where a body
-    within the level band can hold it, or the nose pitches down:
+    within the level band can hold it, or the nose pitches down for ``TILT_HOLD_S``:
     the robot faces down a flight from its top) or ``APPROACH_MAX_IN`` plus the front flipper's reach
     have been dead-reckoned with no rise (no flight ahead). Either failure comes before the body is
     on any flight: at the top, the beam sees the edge ``chassis_length_in / 2 - ir_front_x_in`` behind
@@ -294,10 +321,13 @@ class FlightAhead(IPDBehaviour):
         # is not the floor falling away
         self._front = MedianFilter(profile.stair_counter.median_window)
         self.front_in: float | None = None
+        self._up, self._down = Held(TILT_HOLD_S), Held(TILT_HOLD_S)
 
     def initialise(self) -> None:
         self._front.reset()
         self.front_in = None
+        self._up.reset()
+        self._down.reset()
 
     def update(self) -> Status:
         p, e = self.percepts, self.read(EVIDENCE)
@@ -306,14 +336,14 @@ class FlightAhead(IPDBehaviour):
         bound = APPROACH_MAX_IN + self.profile.flipper_length_in
         drop = floor_dropped_in(self.profile)
         self.front_in = None if p.ir_front_in is None else self._front.update(p.ir_front_in)
-        if (self.front_in is not None and self.front_in > drop) or (
-            p.pitch_deg is not None and p.pitch_deg < -LEVEL_DEG
-        ):
+        nose_down = self._down.update(p.t, p.pitch_deg is not None and p.pitch_deg < -LEVEL_DEG)
+        nose_up = self._up.update(p.t, p.pitch_deg is not None and p.pitch_deg > LEVEL_DEG)
+        if (self.front_in is not None and self.front_in > drop) or nose_down:
             return self.fail(
                 f"wrong place: the ground falls away ahead after {e.travel_in:.0f} in (not a foot)"
             )
         # the nose rising is the flight (a step counted alone may be the beam crossing a top edge)
-        if p.pitch_deg is not None and p.pitch_deg > LEVEL_DEG:
+        if nose_up:
             self.feedback_message = f"flight ahead after {e.travel_in:.0f} in"
             return Status.SUCCESS
         if e.travel_in > bound:
@@ -326,6 +356,7 @@ class LandingEdgeAhead(IPDBehaviour):
     """Descending, before the edge, the wait that ends the drive to it: SUCCESS on end of world
     (the landing edge, thesis 2.3.1, 3.2.7) with the floor fallen away under the front beam
     (``floor_dropped_in``); FAILURE with the reason if the nose pitches up out of the level band
+    for ``TILT_HOLD_S``
     (the tracks are climbing: the robot faces up a flight from its foot), or if the front beam has
     dead-reckoned ``APPROACH_MAX_IN`` plus its lag behind the front axle (``chassis_length_in / 2 -
     ir_front_x_in``) with no edge (no landing edge ahead): the robot stops with its centre of mass
@@ -333,13 +364,20 @@ class LandingEdgeAhead(IPDBehaviour):
 
     READS = (PERCEPTS, EVIDENCE)
 
+    def __init__(self, name: str, profile: PlatformProfile = ANDROS) -> None:
+        super().__init__(name, profile)
+        self._up = Held(TILT_HOLD_S)
+
+    def initialise(self) -> None:
+        self._up.reset()
+
     def update(self) -> Status:
         p, e = self.percepts, self.read(EVIDENCE)
         if p is None or e is None:
             return Status.RUNNING
         bound = APPROACH_MAX_IN + self.profile.chassis_length_in / 2 - self.profile.ir_front_x_in
         # the nose rising comes first: lifted by a riser, the front beam reads a jump too
-        if p.pitch_deg is not None and p.pitch_deg > LEVEL_DEG:
+        if self._up.update(p.t, p.pitch_deg is not None and p.pitch_deg > LEVEL_DEG):
             return self.fail(
                 f"wrong place: the ground rises ahead after {e.travel_in:.0f} in (not a landing)"
             )

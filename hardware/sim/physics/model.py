@@ -31,7 +31,8 @@ from ipd.hardware.sim.physics.stairs import IN, Flight
 LB = 0.45359237  # kg per lb
 # Wheel spacing: a nosing between two 3 in wheels pokes in 0.09 in, its normal tilts <= 15 deg; at
 # 2 in (0.17 in) the belt catches on loaded nosings and the climb stalls.
-WHEEL_PITCH_IN = 1.5
+WHEEL_PITCH_IN = 1.0
+FLIPPER_WHEEL_PITCH_IN = 1.5
 # Idlers sit this far inside the belt line, the end rollers on it: on flat ground a belt bears on its
 # end rollers (8 contacts for the robot, not 48, which is most of the step's cost) and a nosing pressing
 # the belt between them meets an idler after 0.1 in.
@@ -99,7 +100,7 @@ def layout(profile: PlatformProfile) -> Layout:
     half = profile.chassis_length_in / 2.0
     n = max(2, round(profile.chassis_length_in / WHEEL_PITCH_IN) + 1)
     xs = tuple(-half + i * profile.chassis_length_in / (n - 1) for i in range(n))
-    nf = max(1, round(profile.flipper_length_in / WHEEL_PITCH_IN))
+    nf = max(1, round(profile.flipper_length_in / FLIPPER_WHEEL_PITCH_IN))
     fl = tuple(profile.flipper_length_in * (j + 1) / nf for j in range(nf))
     return Layout(
         xs,

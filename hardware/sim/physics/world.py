@@ -666,12 +666,11 @@ class PhysicsRobot:
                 )
                 h = (self._heading0 + self.skew_deg) + (sd and sd * rng.gauss())
                 h = (round(h * 10.0) / 10.0) % 360.0
-                tilt = noise.tilt_sd_deg
-                self._compass_vals = (
-                    h,
-                    round((tilt_pitch + (tilt and tilt * rng.gauss())) * 10.0) / 10.0,
-                    round((tilt_roll + (tilt and tilt * rng.gauss())) * 10.0) / 10.0,
-                )
+                tilt, limit = noise.tilt_sd_deg, p.inclinometer_range_deg
+                # the inclinometer's range (profile, as the kinematic world): beyond it, the limit
+                pitch_read = min(limit, max(-limit, tilt_pitch + (tilt and tilt * rng.gauss())))
+                roll_read = min(limit, max(-limit, tilt_roll + (tilt and tilt * rng.gauss())))
+                self._compass_vals = (h, round(pitch_read * 10.0) / 10.0, round(roll_read * 10.0) / 10.0)
                 last["compass"] = t
         ir, dwt, comp = self._ir_vals or _NONE4, self._dwt_vals or _NONE4, self._compass_vals or _NONE4
         return SensorFrame(
