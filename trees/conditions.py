@@ -396,12 +396,18 @@ TRAVEL_TOLERANCE_STEPS = 0.5
 apart (dead reckoning through the lag model is within 0.15 step of it on the kinematic world's
 flights). Gravity only slides the robot down the flight, and commanded travel cannot see a slide:
 climbing, a slide adds travel without progress, so the upper bound holds only while the count never
-went down; descending, a slide makes way without travel, so only the upper bound holds."""
+went down, and then widened by the belts' slip (``CLIMB_SLIP_MAX``); descending, a slide makes way
+without travel, so only the upper bound holds."""
 WHOLE_INCH_IN = 0.5
 """Set Behavior carries rise and run in whole inches (thesis table 3-4): the flight's true rise and
 run are each within this of them, the same on every step, so the travel between the first and the
 N-th step lies between (N - 1) steps of the shortest and of the longest step they allow (on long
 flights that range, not the dead reckoning, is what limits the check)."""
+CLIMB_SLIP_MAX = 0.5
+"""Climbing, the belts slip on the nosings (10-30 % for a moment over each, more on a wet tread), and
+commanded travel cannot see it: the travel may exceed the climb's by this fraction of itself before
+it disagrees. Half the travel lost is the track-slip limit of docs/physics_world.md: beyond it the
+tracks have lost traction, not climbed."""
 PEAK_FRACTION = 0.5
 """The pitch must have reached half the pitch the flight gives the body (capped to the
 inclinometer's range): a 2-step flight tops out at 14-17 deg, a long one at beta."""
@@ -420,8 +426,9 @@ class EvidenceAgrees(IPDBehaviour):
     was climbed (``direction`` +1) or descended (-1): the count is N; the pitch went to the flight's
     (``PEAK_FRACTION`` of ``expected_body_pitch_deg``, capped to the inclinometer's range) and came
     back (level, ``LEVEL_DEG``); the travel between the first and the N-th step matches (N - 1) step
-    lengths (``TRAVEL_TOLERANCE_STEPS``, with the whole-inch rise and run's ``WHOLE_INCH_IN``).
-    Otherwise FAILURE naming what disagreed, with a stop."""
+    lengths (``TRAVEL_TOLERANCE_STEPS``, with the whole-inch rise and run's ``WHOLE_INCH_IN``; climbing,
+    the belts' slip ``CLIMB_SLIP_MAX``). Otherwise FAILURE naming what disagreed, with a stop. The
+    level is read as it holds for ``TILT_HOLD_S`` within ``settle_s`` of the stop (RUNNING meanwhile)."""
 
     READS = (PERCEPTS, EVIDENCE, COUNTER_STEPS, STAIR_STEPS, STAIR_PITCH)
     WRITES = (CMD_STOP,)
@@ -434,6 +441,19 @@ class EvidenceAgrees(IPDBehaviour):
         self.params = params
         self.step_length_in: float | None = None
         self.travel_between_in: float | None = None
+        self._level = Held(TILT_HOLD_S)
+        self._t0: float | None = None
+
+    def initialise(self) -> None:
+        self._level.reset()
+        self._t0 = None
+
+    def settle_s(self) -> float:
+        """How long the body may take to read level after the stop: the stop acts within the 5 Hz
+        link's sample period plus the actuation lag (thesis 2.1, 5), the deceleration tilts the
+        inclinometer for up to ``TILT_HOLD_S``, and then the level reading must hold ``TILT_HOLD_S``."""
+        p = self.profile
+        return 1.0 / p.link_rate_hz + p.actuation_lag_s + 2 * TILT_HOLD_S
 
     def update(self) -> Status:
         p, e = self.percepts, self.read(EVIDENCE)
@@ -450,7 +470,13 @@ class EvidenceAgrees(IPDBehaviour):
             return self._refuse(
                 f"the pitch never reached the flight's: {seen} deg, wanted {self.direction * want:+.1f}"
             )
-        if p.pitch_deg is None or abs(p.pitch_deg) > LEVEL_DEG:
+        # level: the reading must hold in the band, once the stop's deceleration has left the
+        # inclinometer (it reads the specific force: TILT_HOLD_S)
+        self._t0 = p.t if self._t0 is None else self._t0
+        if not self._level.update(p.t, p.pitch_deg is not None and abs(p.pitch_deg) <= LEVEL_DEG):
+            if p.t - self._t0 < self.settle_s():
+                self.feedback_message = f"waiting for a level reading: pitch {p.pitch_deg} deg"
+                return Status.RUNNING
             return self._refuse(f"the body is not level at the end: pitch {p.pitch_deg} deg")
         self.step_length_in = self.params.step_length_in
         if steps > 1 and e.travel_at_first_step is not None and e.travel_at_max_steps is not None:
@@ -462,14 +488,17 @@ class EvidenceAgrees(IPDBehaviour):
                 TRAVEL_TOLERANCE_STEPS * self.step_length_in,
             )
             r = WHOLE_INCH_IN
+            slip = CLIMB_SLIP_MAX if self.direction > 0 else 0.0
             least = (steps - 1) * math.hypot(max(rise - r, 0.0), max(run - r, 0.0)) - tol
-            most = (steps - 1) * math.hypot(rise + r, run + r) + tol
+            most = ((steps - 1) * math.hypot(rise + r, run + r) + tol) / (1.0 - slip)
             short, long = between < least, between > most
             # gravity only slides the robot down: climbing, a slide adds travel (the tracks turn
             # without progress), so only "short" is certain and "long" counts without a slide back;
             # descending, a slide makes way without travel, so only "long" is certain
             if (short and self.direction > 0) or (long and (self.direction < 0 or e.steps_taken_off == 0)):
                 why = f"travel {between:.0f} in from step 1 to step {steps}, not {least:.0f}-{most:.0f} in"
+                if long and slip:
+                    why += f" (with {slip:.0%} slip)"
                 return self._refuse(why)
         self.feedback_message = f"evidence agrees: {steps} steps, peak {seen:+.1f} deg, level"
         return Status.SUCCESS
