@@ -336,9 +336,11 @@ class FlightAhead(IPDBehaviour):
         bound = APPROACH_MAX_IN + self.profile.flipper_length_in
         drop = floor_dropped_in(self.profile)
         self.front_in = None if p.ir_front_in is None else self._front.update(p.ir_front_in)
+        rising = p.pitch_deg is not None and p.pitch_deg > LEVEL_DEG
         nose_down = self._down.update(p.t, p.pitch_deg is not None and p.pitch_deg < -LEVEL_DEG)
-        nose_up = self._up.update(p.t, p.pitch_deg is not None and p.pitch_deg > LEVEL_DEG)
-        if (self.front_in is not None and self.front_in > drop) or nose_down:
+        nose_up = self._up.update(p.t, rising)
+        # ``drop`` holds for a body within the level band: a nose lifted out of it lifts the beam
+        if (self.front_in is not None and self.front_in > drop and not rising) or nose_down:
             return self.fail(
                 f"wrong place: the ground falls away ahead after {e.travel_in:.0f} in (not a foot)"
             )
@@ -377,11 +379,13 @@ class LandingEdgeAhead(IPDBehaviour):
             return Status.RUNNING
         bound = APPROACH_MAX_IN + self.profile.chassis_length_in / 2 - self.profile.ir_front_x_in
         # the nose rising comes first: lifted by a riser, the front beam reads a jump too
-        if self._up.update(p.t, p.pitch_deg is not None and p.pitch_deg > LEVEL_DEG):
+        rising = p.pitch_deg is not None and p.pitch_deg > LEVEL_DEG
+        if self._up.update(p.t, rising):
             return self.fail(
                 f"wrong place: the ground rises ahead after {e.travel_in:.0f} in (not a landing)"
             )
-        if p.end_of_world and p.ir_front_in is not None and p.ir_front_in > floor_dropped_in(self.profile):
+        far = p.ir_front_in is not None and p.ir_front_in > floor_dropped_in(self.profile)
+        if p.end_of_world and far and not rising:  # a nose lifted out of the band lifts the beam
             self.feedback_message = f"landing edge after {e.travel_in:.0f} in"
             return Status.SUCCESS
         if e.travel_in > bound:

@@ -79,12 +79,25 @@ def test_landing_edge_by_end_of_world_with_the_floor_fallen_away(board):
 def test_landing_edge_fails_where_the_ground_rises_or_after_its_bound(board):
     board.set("evidence/climb", ClimbEvidence(travel_in=10.0))
     node = board.bind(LandingEdgeAhead("edge"))
-    assert board.tick(node, pitch_deg=5.0, end_of_world=True, ir_front_in=11.0) is Status.FAILURE
+    # a nose lifted out of the level band is not the edge, and fails once it has held TILT_HOLD_S
+    assert board.tick(node, t=0.0, pitch_deg=5.0, end_of_world=True, ir_front_in=11.0) is Status.RUNNING
+    assert board.tick(node, t=0.6, pitch_deg=5.0, end_of_world=True, ir_front_in=11.0) is Status.FAILURE
     assert "the ground rises ahead" in node.feedback_message
     board.set("evidence/climb", ClimbEvidence(travel_in=67.0))
     node.stop(Status.INVALID)
     assert board.tick(node) is Status.FAILURE
     assert node.feedback_message == "wrong place: no landing edge within 66 in"
+
+
+def test_landing_edge_ignores_the_tilt_of_a_start(board):
+    """The inclinometer reads the specific force: a start's acceleration tilts it for a moment."""
+    board.set("evidence/climb", ClimbEvidence(travel_in=1.0))
+    node = board.bind(LandingEdgeAhead("edge"))
+    assert board.tick(node, t=0.0, pitch_deg=0.0) is Status.RUNNING
+    assert board.tick(node, t=0.05, pitch_deg=4.6) is Status.RUNNING
+    assert board.tick(node, t=0.3, pitch_deg=4.6) is Status.RUNNING
+    assert board.tick(node, t=0.35, pitch_deg=0.5) is Status.RUNNING
+    assert board.tick(node, t=0.8, pitch_deg=4.6) is Status.RUNNING  # the hold restarted
 
 
 def test_wait_for_level_needs_the_pitch_held(board):

@@ -119,7 +119,12 @@ def _check(board, evidence: ClimbEvidence, counted: int = 12, pitch: float = 0.5
     board.set("counter/steps", counted)
     board.set("evidence/climb", evidence)
     node = board.bind(EvidenceAgrees("check", direction, FLIGHT))
-    return board.tick(node, pitch_deg=pitch), node
+    # ticked at 20 Hz after the stop until it decides: the level must hold (TILT_HOLD_S)
+    status, k = board.tick(node, t=0.0, pitch_deg=pitch), 0
+    while status is Status.RUNNING and k < 20 * 10:
+        k += 1
+        status = board.tick(node, t=k / 20.0, pitch_deg=pitch)
+    return status, node
 
 
 def test_evidence_agrees_on_a_clean_ascent(board):
@@ -135,7 +140,8 @@ def test_evidence_agrees_on_a_clean_ascent(board):
         ({"max_pitch_deg": 6.0}, 12, 0.5, "the pitch never reached the flight's"),
         ({}, 12, 9.0, "the body is not level at the end"),
         ({"travel_at_max_steps": 30.0 + 9 * FLIGHT.step_length_in}, 12, 0.5, "travel 117 in from step 1"),
-        ({"travel_at_max_steps": 30.0 + 13 * FLIGHT.step_length_in}, 12, 0.5, "travel 169 in from step 1"),
+        # climbing, the belts' slip (CLIMB_SLIP_MAX) widens the upper bound: 11 steps' travel x 2
+        ({"travel_at_max_steps": 30.0 + 26 * FLIGHT.step_length_in}, 12, 0.5, "travel 339 in from step 1"),
     ],
 )
 def test_evidence_disagrees_names_the_reason_and_stops(board, kw, counted, pitch, why):
@@ -143,6 +149,27 @@ def test_evidence_disagrees_names_the_reason_and_stops(board, kw, counted, pitch
     assert status is Status.FAILURE
     assert node.feedback_message.startswith("evidence disagrees: " + why)
     assert board.get("cmd/stop") is True
+
+
+def test_the_level_is_read_once_the_stop_has_settled(board):
+    """The inclinometer reads the specific force: the stop's deceleration tilts it for a moment."""
+    board.set("stair/pitch_deg", FLIGHT.pitch_deg)
+    board.set("counter/steps", 12)
+    board.set("evidence/climb", _evidence())
+    node = board.bind(EvidenceAgrees("check", 1, FLIGHT))
+    assert board.tick(node, t=0.0, pitch_deg=-6.9) is Status.RUNNING  # decelerating
+    assert board.tick(node, t=0.3, pitch_deg=0.2) is Status.RUNNING  # level, not yet held
+    assert board.tick(node, t=0.85, pitch_deg=0.1) is Status.SUCCESS
+    assert node.settle_s() < 2.0
+
+
+def test_climbing_travel_allows_the_belts_slip(board):
+    # 20 % more travel than the climb (the belts slipping on the nosings) still agrees ...
+    slipped = 30.0 + 1.2 * 11 * FLIGHT.step_length_in
+    assert _check(board, _evidence(travel_at_max_steps=slipped))[0] is Status.SUCCESS
+    # ... but not descending, where a slip makes way without travel
+    down = dict(max_pitch_deg=0.5, min_pitch_deg=-20.0)
+    assert _check(board, _evidence(travel_at_max_steps=slipped, **down), direction=-1)[0] is Status.FAILURE
 
 
 def test_a_slide_back_only_keeps_the_travel_bound_gravity_allows(board):
