@@ -6,8 +6,9 @@ Bodies (SI units in the MJCF; every number comes from the ``PlatformProfile``):
   kinematic world's C), x forward, z up. Its inertia is a box of the deck's size with the whole mass
   less the flippers' at ``(com_forward_in, 0, com_height_in)``. Its belly box collides.
 * Main tracks: on each side a row of small wheels (spheres of ``track_radius_in``) on hinge joints,
-  axle to axle, every 1.5 in, so a nosing between two wheels pokes in less than 0.1 in: the belt's
-  stiffness. Each wheel has a velocity servo at the side's belt speed.
+  axle to axle, every ``WHEEL_PITCH_IN`` (1 in; the flippers' every 1.5 in), so a nosing between two
+  wheels pokes in less than 0.05 in: the belt's stiffness. Each wheel has a velocity servo at the
+  side's belt speed.
 * Front and rear flipper pairs: one hinge each at the front / rear axle (+ raises the tip), range
   ``flipper_min_deg..flipper_max_deg``, a velocity servo at ``flipper_rate_deg_s`` per 100 %
   (a self-locking worm: it holds; needing more than ``flipper_torque_limit_nm`` is a hazard);
@@ -29,8 +30,14 @@ from ipd.core.profile import PlatformProfile
 from ipd.hardware.sim.physics.stairs import IN, Flight
 
 LB = 0.45359237  # kg per lb
-# Wheel spacing: a nosing between two 3 in wheels pokes in 0.09 in, its normal tilts <= 15 deg; at
-# 2 in (0.17 in) the belt catches on loaded nosings and the climb stalls.
+# Wheel spacing. A real belt is a tensioned band: a nosing under it meets the belt's own normal. A
+# row of 3 in wheels at pitch p leaves grooves: a nosing between two wheels meets them with its normal
+# tilted up to asin(p / 2 / r) from the belt's, which adds that much to the slope the drive must climb
+# (the traction needed is tan(pitch + tilt)). At the apex of a 7/11 flight the whole robot rests on
+# two nosings at 32.5 deg: with 1.5 in main wheels (14.5 deg) that asks tan(47 deg) = 1.07 of a 1.0
+# tread and the belt stalls in a groove (the robot rocked in place for minutes at 20 % drive); at
+# 1 in (9.6 deg) tan(42 deg) = 0.90 climbs. The flippers' belts, loaded only while they reach for
+# or catch on a nosing, keep 1.5 in (nv 260 instead of 300: each wheel is two joints).
 WHEEL_PITCH_IN = 1.0
 FLIPPER_WHEEL_PITCH_IN = 1.5
 # Idlers sit this far inside the belt line, the end rollers on it: on flat ground a belt bears on its
