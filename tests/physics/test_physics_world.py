@@ -156,6 +156,10 @@ def test_it_climbs_a_flight_under_the_scripted_drive():
     counts = [t.frame.ir_front_adc for t in ticks]
     assert max(counts) - min(counts) > 60
     assert not kinds(robot) & {"fall", "tip_over"}
+    # the TCM2-20's inclinometer reads the 32.5 deg stair line as its +20 deg limit (profile)
+    limit = ANDROS.inclinometer_range_deg
+    steep = [t.frame.pitch_deg for t in ticks if t.truth.pitch_deg > limit + 5.0]
+    assert steep and all(p == pytest.approx(limit) for p in steep)
 
 
 def test_flippers_in_line_butt_riser_one_and_the_tracks_slip():
