@@ -192,18 +192,29 @@ def test_travel_tolerance_tells_one_step_from_none():
 def test_the_travel_allows_for_whole_inch_rise_and_run(board):
     """A flight of 8.1 x 9.51 in, 18 steps, is given as 8 x 10 in: its true travel from step 1 to 18
     (17 true steps, 212 in) is 6 in short of 17 steps of 12.8 in, and is no miscount; two steps off
-    still are, as on a 12-step flight one step off (below) is not."""
+    still are, as on a 12-step flight one step off (below) is not. (Climbing, more travel is the
+    belts' slip, ``CLIMB_SLIP_MAX``: only the short side refuses; descending, the long side.)"""
     given, true_step = StairParams(8.0, 10.0, 18, 0.0), math.hypot(8.1, 9.51)
     board.set("stair/pitch_deg", given.pitch_deg)
     board.set("stair/steps", 18)
     board.set("counter/steps", 18)
-    for travelled, ok in ((17 * true_step, True), (15 * true_step, False), (19 * true_step, False)):
+    down = dict(max_pitch_deg=0.5, min_pitch_deg=-20.0)
+    cases = ((17, 1, True), (15, 1, False), (17, -1, True), (19, -1, False))
+    for steps_travelled, direction, ok in cases:
         ev = _evidence(
-            steps=18, max_steps=18, travel_at_first_step=30.0, travel_at_max_steps=30.0 + travelled
+            steps=18,
+            max_steps=18,
+            travel_at_first_step=30.0,
+            travel_at_max_steps=30.0 + steps_travelled * true_step,
+            **({} if direction > 0 else down),
         )
         board.set("evidence/climb", ev)
-        node = board.bind(EvidenceAgrees("check", 1, given))
-        assert (board.tick(node, pitch_deg=0.5) is Status.SUCCESS) is ok, node.feedback_message
+        node = board.bind(EvidenceAgrees("check", direction, given))
+        status, k = board.tick(node, t=0.0, pitch_deg=0.5), 0
+        while status is Status.RUNNING and k < 40:  # the level must hold (TILT_HOLD_S)
+            k += 1
+            status = board.tick(node, t=k / 20.0, pitch_deg=0.5)
+        assert (status is Status.SUCCESS) is ok, node.feedback_message
 
 
 # -- the inclinometer saturates: pitch triggers still fire --------------------------------------------
