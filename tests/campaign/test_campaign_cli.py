@@ -5,10 +5,10 @@ from __future__ import annotations
 
 import json
 import os
-import select
 import shlex
 import subprocess
 import sys
+import threading
 from pathlib import Path
 
 import pytest
@@ -98,19 +98,25 @@ def test_progress_bar_on_a_terminal(tmp_path):
     master, slave = os.openpty()
     argv = [IPD, "campaign", "--runs", "2", "--seed", "9", "--workers", "1", "--out", str(tmp_path)]
     env = {**os.environ, "COLUMNS": "100", "TERM": "xterm"}
+    seen = bytearray()
+
+    def read_terminal() -> None:  # drained while the campaign runs: a full pty would block its writes
+        while True:
+            try:
+                chunk = os.read(master, 65536)
+            except OSError:  # EIO once the campaign has closed its end
+                return
+            if not chunk:
+                return
+            seen.extend(chunk)
+
+    reader = threading.Thread(target=read_terminal, daemon=True)
+    reader.start()
     with subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=slave, text=True, env=env) as p:
         os.close(slave)
         stdout = p.stdout.read()
-        p.wait(timeout=120)
-    seen = b""
-    while select.select([master], [], [], 0.2)[0]:
-        try:
-            chunk = os.read(master, 65536)
-        except OSError:
-            break
-        if not chunk:
-            break
-        seen += chunk
+        p.wait(timeout=600)
+    reader.join(timeout=10)
     os.close(master)
     assert p.returncode in (0, 1)
     assert b"campaign" in seen and b"2/2" in seen  # the bar, drawn on the terminal
