@@ -422,28 +422,38 @@ class StairEstimator:
         return [reading, np.radians(sign * np.maximum(sign * plank, abs(z))), *between]
 
     def _beams_like(
-        self, s: np.ndarray, th: np.ndarray, lo: int, hi: int, adcs: tuple[int | None, int | None]
+        self,
+        s: np.ndarray,
+        th: np.ndarray,
+        hm: np.ndarray,
+        hv: np.ndarray,
+        adcs: tuple[int | None, int | None],
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(likelihood, height mean, height variance, front beam foot) of each cell at pitch ``th``."""
+        """(likelihood, height mean, height variance, front beam foot) of each (alternative, cell):
+        all arguments are ``(alternatives, cells)`` arrays, cast in one array op (the tick's cost is
+        numpy's per-call overhead, so the alternatives share one call)."""
         m, tu, g = self.model, self.tuning, self.geom
         assert m is not None
+        shape = th.shape
+        s, th = s.ravel(), th.ravel()
         zc = g.rest_z(s, th, *self._flippers)
-        hm, hv = self.hm[lo:hi], self.hv[lo:hi]
         eps = tu.spike_prob
         # Both beams in one cast (row 0 front, row 1 rear).
         r2, riser2, foot2 = g.beams(s, zc, th, self._offsets, _RAY_FROM_IN, _MAX_RANGE_IN)
-        foot = foot2[0]
+        foot = foot2[0].reshape(shape)
         zs = [(i, gp2d12_distance_in(a, self._cal)) for i, a in enumerate(adcs) if self._usable(a)]
         zs = [(i, z) for i, z in zs if z <= self._far_in]
         if not zs:
-            return np.ones(hi - lo), hm, hv, foot
-        d0 = np.maximum(r2 - _RAY_FROM_IN, 0.0)
+            return np.ones(shape), hm, hv, foot
+        # (beam, alternative, cell) from here on.
+        d0 = np.maximum(r2 - _RAY_FROM_IN, 0.0).reshape((2, *shape))
+        riser2 = riser2.reshape((2, *shape))
         # The prediction's slope along the flight (cells are contiguous): the steeper side of each.
         slope = np.zeros_like(d0)
-        if hi - lo > 1:
-            ds = np.abs(np.diff(d0, axis=1)) * (1.0 / m.cell_in)
-            slope[:, 1:] = ds
-            slope[:, :-1] = np.maximum(slope[:, :-1], ds)
+        if shape[-1] > 1:
+            ds = np.abs(np.diff(d0, axis=-1)) * (1.0 / m.cell_in)
+            slope[..., 1:] = ds
+            slope[..., :-1] = np.maximum(slope[..., :-1], ds)
         r_pose = (
             (tu.dimension_tol_in * np.minimum(d0 / self._depth, 1.5)) ** 2
             + (tu.overhang_tol_in * riser2) ** 2
@@ -480,18 +490,20 @@ class StairEstimator:
         m = self.model
         assert m is not None
         lo, hi = self.lo, self.hi
-        s = m.s[lo:hi]
-        alts = [self._beams_like(s, th, lo, hi, (front_adc, rear_adc)) for th in self._pose_pitches(lo, hi)]
-        if len(alts) == 1:
-            like, hm, hv, foot = alts[0]
+        ths = np.stack(self._pose_pitches(lo, hi))  # (alternatives, cells)
+        n_alt = len(ths)
+        s = np.broadcast_to(m.s[lo:hi], ths.shape)
+        hm0 = np.broadcast_to(self.hm[lo:hi], ths.shape)
+        hv0 = np.broadcast_to(self.hv[lo:hi], ths.shape)
+        ls, hms, hvs, feet = self._beams_like(s, ths, hm0, hv0, (front_adc, rear_adc))
+        if n_alt == 1:
+            like, hm, hv, foot = ls[0], hms[0], hvs[0], feet[0]
         else:
-            ls = np.array([a[0] for a in alts])
             like = ls.mean(axis=0)
-            rho = ls / np.where(like > 0.0, like * len(alts), 1.0)[None, :]
-            hms, hvs = np.array([a[1] for a in alts]), np.array([a[2] for a in alts])
+            rho = ls / np.where(like > 0.0, like * n_alt, 1.0)[None, :]
             hm = (rho * hms).sum(axis=0)
             hv = (rho * (hvs + (hms - hm[None, :]) ** 2)).sum(axis=0)
-            foot = np.array([a[3] for a in alts])[np.argmax(ls, axis=0), np.arange(hi - lo)]
+            foot = feet[np.argmax(ls, axis=0), np.arange(hi - lo)]
         self._cnt[lo:hi] = self.geom.nosings_passed(foot)
         w = self.W[:, lo:hi] * like[None, :]
         total = float(w.sum())
