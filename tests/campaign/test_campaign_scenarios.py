@@ -12,7 +12,15 @@ import pytest
 
 from ipd.cli import sim as sim_cli
 from ipd.lab import campaign
-from ipd.lab.campaign import Scenario, draw_scenario, failure_class, is_success, run_seed, summarize
+from ipd.lab.campaign import (
+    Scenario,
+    draw_scenario,
+    failure_class,
+    is_false_success,
+    is_success,
+    run_seed,
+    summarize,
+)
 
 DRAWS = [draw_scenario(7, i) for i in range(400)]
 
@@ -164,10 +172,25 @@ def test_success_needs_result_exact_count_and_no_hazard():
     assert failure_class(other) == failure_class(failed)  # grouped by reason, numbers aside
 
 
+def test_a_false_success_is_success_said_with_a_wrong_count_or_off_the_flight_end():
+    up = {**OK, "direction": "ascend", "on_landing": True, "on_floor": False}
+    down = {**OK, "direction": "descend", "on_landing": False, "on_floor": True}
+    assert not is_false_success(up) and not is_false_success(down)
+    assert is_false_success({**up, "steps_counted": 4})  # the controller's count is wrong
+    assert is_false_success({**up, "steps_true": 4, "steps_counted": 5})  # it counted nosings not climbed
+    assert is_false_success({**up, "on_landing": False})  # said done short of the landing
+    assert is_false_success({**down, "on_floor": False})
+    hazard = {**up, "hazards": [{"kind": "riser_strike", "t": 1.0, "detail": ""}]}
+    assert not is_false_success(hazard) and not is_success(hazard)  # a hazard is its own failure
+    assert not is_false_success({**up, "result": "FAILURE", "steps_counted": 4})  # an honest failure
+
+
 def _record(run: int, ok: bool, **kw) -> dict:
     summary = {**OK, "direction": "ascend", "protocol": 1, "final_heading_error_deg": -2.0, **kw}
     if not ok:
         summary.setdefault("steps_counted", 4)
+    summary.setdefault("on_landing", summary["direction"] == "ascend")
+    summary.setdefault("on_floor", summary["direction"] == "descend")
     return {
         "run": run,
         "seed": 100 + run,
@@ -197,6 +220,7 @@ def test_summary_counts_rates_and_failures():
     assert {f["run"] for f in s["failures"]} == {1, 3}
     assert all(f["reproduce"].startswith("ipd sim ") and f["seed"] for f in s["failures"])
     assert sum(c["count"] for c in s["failure_classes"].values()) == 2
+    assert s["false_successes"] == {"runs": 1, "list": [1]}  # SUCCESS said with 6 counted of 5 (3: a hazard)
     json.dumps(s)  # serialisable
 
 

@@ -190,6 +190,17 @@ def is_success(summary: dict[str, Any]) -> bool:
     )
 
 
+def is_false_success(summary: dict[str, Any]) -> bool:
+    """Issue 12's worst outcome: the behaviour said SUCCESS, but the count was wrong (counted or
+    true) or the robot did not end at the flight's end (an ascent on the landing, a descent on the
+    floor). Hazards do not make a SUCCESS false; they are counted on their own."""
+    if summary.get("result") != "SUCCESS":
+        return False
+    steps = summary.get("steps")
+    at_end = summary.get("on_landing") if summary.get("direction") == "ascend" else summary.get("on_floor")
+    return summary.get("steps_counted") != steps or summary.get("steps_true") != steps or not at_end
+
+
 _NUMBER = re.compile(r"(?<![\w.])[-+]?\d+(?:\.\d+)?")  # numbers, not the 2 of a stage name "D2.4"
 
 
@@ -316,6 +327,10 @@ def summarize(records: list[dict[str, Any]], config: dict[str, Any]) -> dict[str
             "final_heading_error_deg": {"all": _stats(heading), "successes": _stats(heading_ok)},
             "hazards_by_kind": dict(sorted(hazards.items())),
             "runs_with_hazards": sum(1 for r in ran if r.get("hazards")),
+            "false_successes": {
+                "runs": sum(1 for r in ran if is_false_success(r)),
+                "list": [r["run"] for r in ran if is_false_success(r)],
+            },
             "runs_with_slips": sum(1 for r in records if r["scenario"]["slips"]),
             "failure_classes": dict(sorted(classes.items(), key=lambda kv: -kv[1]["count"])),
             "failures": [
