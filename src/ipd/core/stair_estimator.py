@@ -435,16 +435,16 @@ class StairEstimator:
         m, tu, g = self.model, self.tuning, self.geom
         assert m is not None
         shape = th.shape
+        zs = [(i, gp2d12_distance_in(a, self._cal)) for i, a in enumerate(adcs) if self._usable(a)]
+        zs = [(i, z) for i, z in zs if z <= self._far_in]
+        if not zs:  # nothing to weigh by: only where the front beam's foot is (the count)
+            return np.ones(shape), hm, hv, g.beam_foot(s, th, self._offsets[0, 0])
         s, th = s.ravel(), th.ravel()
         zc = g.rest_z(s, th, *self._flippers)
         eps = tu.spike_prob
         # Both beams in one cast (row 0 front, row 1 rear).
         r2, riser2, foot2 = g.beams(s, zc, th, self._offsets, _RAY_FROM_IN, _MAX_RANGE_IN)
         foot = foot2[0].reshape(shape)
-        zs = [(i, gp2d12_distance_in(a, self._cal)) for i, a in enumerate(adcs) if self._usable(a)]
-        zs = [(i, z) for i, z in zs if z <= self._far_in]
-        if not zs:
-            return np.ones(shape), hm, hv, foot
         # (beam, alternative, cell) from here on.
         d0 = np.maximum(r2 - _RAY_FROM_IN, 0.0).reshape((2, *shape))
         riser2 = riser2.reshape((2, *shape))

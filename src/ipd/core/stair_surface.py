@@ -416,7 +416,7 @@ class FlightGeometry:
         perpendicular to the chassis (gamma = 90 deg), for each cell; ``max_in`` where nothing is hit.
         Any shapes that broadcast (both beams at once: ``offset_in`` of shape (2, 1))."""
         c, sn = np.cos(th), np.sin(th)
-        s_foot = s + offset_in * c
+        s_foot = self.beam_foot(s, th, offset_in)
         ps, pz = s_foot - height_in * sn, z + offset_in * sn + height_in * c
         px, dx, dz = self._x(ps), self.f * sn, -c
         px, dx, dz = np.broadcast_arrays(px, dx, dz)
@@ -443,6 +443,11 @@ class FlightGeometry:
         t_best, r_best = st.min(axis=-1), sr.min(axis=-1)
         r = np.minimum(t_best, r_best)
         return np.where(r <= max_in, r, max_in), (r_best < t_best).astype(float), s_foot
+
+    def beam_foot(self, s: np.ndarray, th: np.ndarray, offset_in: float | np.ndarray) -> np.ndarray:
+        """Horizontal travel s of the foot on the contact line of a beam ``offset_in`` along the
+        chassis from C, at pitch ``th``."""
+        return s + offset_in * np.cos(th)
 
     def nosings_passed(self, s_foot: np.ndarray) -> np.ndarray:
         """Nosings at or behind travel ``s_foot`` (the world's ``ir_nosings_passed`` for the foot)."""
