@@ -144,138 +144,182 @@ def generate(spec: TraceSpec, profile: PlatformProfile = ANDROS) -> Trace:
     rng = np.random.default_rng(spec.seed)
     surface = StairSurface(Staircase(spec.rise_in, spec.run_in, spec.steps, 0.0), spec.surface())
     stairs = surface.body_stairs()  # what the chassis rests on: the nosing edges
-    length = profile.chassis_length_in
-    half = length / 2
     d = -1.0 if spec.mode == "descend" else 1.0
-    sensors = (
-        _Sensor(d * profile.ir_front_x_in, spec.sensor_height_in),
-        _Sensor(d * profile.ir_rear_x_in, spec.sensor_height_in),
-    )
-    x_top = stairs.landing_x_in
-    if spec.mode == "ascend":
-        # Level on the floor, the raised flippers a few inches short of meeting nosing 1.
-        xc = -half - spec.run_in - 4.0 - float(rng.uniform(0, 10))
-        x_goal = x_top + half + 8.0
-    elif spec.mode == "descend":
-        xc, x_goal = x_top + half + 6.0 + float(rng.uniform(0, 10)), -half - 8.0
-    else:  # on the flight all the way: both plank ends on nosings
-        xc = half + spec.run_in + float(rng.uniform(0, spec.run_in))
-        # Start with the front beam in a pocket, so the first nosing is approached from afar.
-        beta = math.atan2(spec.rise_in, spec.run_in)
-        xf = xc + profile.ir_front_x_in * math.cos(beta)
-        xc += (0.6 * spec.run_in - xf % spec.run_in) % spec.run_in
-        x_goal = x_top - half - spec.run_in
-        # End with the front beam mid-tread too: a crossing needs some travel past it to be seen.
-        xg = x_goal + profile.ir_front_x_in * math.cos(beta)
-        x_goal += (0.5 * spec.run_in - xg) % spec.run_in
+    xc, x_goal = _start_and_goal(spec, stairs, profile, rng)
     noise = IRNoise(spec.noise_sd_counts, spec.spike_prob, 0.1, spec.noise_far_counts)
-    models = [
-        GP2D12Model(profile.gp2d12, noise, np.random.default_rng(rng.integers(1 << 32))) for _ in sensors
+    beams = [
+        _Beam(
+            _Sensor(d * offset, spec.sensor_height_in),
+            GP2D12Model(profile.gp2d12, noise, np.random.default_rng(rng.integers(1 << 32))),
+            surface,
+        )
+        for offset in (profile.ir_front_x_in, profile.ir_rear_x_in)
     ]
-    factor = _speed_factor(rng, spec.speed_variation)
+    motion = _Motion(spec, profile, rng, xc, x_goal)
     dt = profile.tick_s
-    step_h = spec.run_in  # horizontal length of one step
-    # The motion programme: random stop times, slips after given nosings.
-    n_nosings = spec.steps
-    stop_at = sorted(float(x) for x in rng.uniform(0.1, 0.9, spec.stops))  # fractions of the way
-    slip_after = sorted(int(j) for j in rng.choice(np.arange(2, 4), len(spec.slips)))
-    slips = list(zip(slip_after, spec.slips, strict=True))
-    between_at = int(rng.integers(1, max(2, n_nosings)))
-    # How far past the nosing the front beam stops (a fraction of the sensor spacing), and how far
-    # it then backs off (a fraction of a step): anywhere in between, not one tuned case.
-    between_frac = float(rng.uniform(0.05, 0.8))
-    back_off = float(rng.uniform(0.2, 0.8)) * spec.run_in
-    x_start = xc
-    state, until, backing = "drive", 0.0, 0.0
     t = 0.0
-    ts, fa, ra, fi, ri, pitch = [], [], [], [], [], []
-    sides: list[list[float] | None] = [None, None]
+    ts: list[float] = []
+    pitch: list[float] = []
     crossings: list[tuple[float, int, int]] = []  # (t, sensor 0/1, nosing)
-    front_nosings_crossed = 0
     eow_t: float | None = None
-    prev_dist = [math.inf, math.inf]
     pose = ChassisPose(stairs, spec.mode, profile)
     th: float | None = None
     tail = int(1.0 / dt)  # a second at rest at the end, so late detections are inside the trace
     while tail > 0 and t < 600.0:
-        if (x_goal - xc) * d <= 0:
-            state, until, tail = "stop", math.inf, tail - 1
-        zc, th = pose.at(xc, th)
+        if motion.arrived():
+            motion.stop_for_good()
+            tail -= 1
+        zc, th = pose.at(motion.xc, th)
         ts.append(t)
         pitch.append(math.degrees(th))
-        for i, sensor in enumerate(sensors):
-            px, pz, dx, dz = sensor.ray(xc, zc, th)
-            dist = surface.raycast(px, pz, dx, dz, MAX_RANGE_IN)
-            counts = models[i].sample(t, dist)
-            (fa if i == 0 else ra).append(counts)
-            (fi if i == 0 else ri).append(dist if math.isfinite(dist) else MAX_RANGE_IN)
-            # Which side of the beam each nosing is on; a sign change is a crossing.
-            side = []
-            for k in range(1, n_nosings + 1):
-                nx, nz = surface.nosing(k)
-                side.append((nx - px) * dz - (nz - pz) * dx)
-            old = sides[i]
-            if old is not None:
-                for k in range(n_nosings):
-                    if (old[k] < 0) != (side[k] < 0):
-                        nx, nz = surface.nosing(k + 1)
-                        along = (nx - px) * dx + (nz - pz) * dz
-                        seen = min(abs(along - dist), abs(along - prev_dist[i]))
-                        if seen < 1.0:  # the beam sees that nosing (not occluded)
-                            w = old[k] / (old[k] - side[k]) if old[k] != side[k] else 1.0
-                            tc = t - dt + w * dt
-                            crossings.append((tc, i, k + 1))
-                            if i == 0:
-                                front_nosings_crossed += 1
-                                if spec.mode == "descend" and k + 1 == n_nosings and eow_t is None:
-                                    eow_t = tc
-            sides[i] = side
-            prev_dist[i] = dist
-        # Motion for the next tick.
-        v = spec.speed_in_s * factor(t)
-        done = abs(xc - x_start) / max(abs(x_goal - x_start), 1e-9)
-        if state == "drive":
-            if stop_at and done >= stop_at[0]:
-                stop_at.pop(0)
-                state, until = "stop", t + float(rng.uniform(0.5, 2.0))
-            elif (
-                spec.stop_between
-                and between_at is not None
-                and _between(crossings, between_at)
-                and (t - crossings[-1][0]) * v >= between_frac * profile.ir_sensor_offset_in
-            ):
-                between_at = None
-                state, until = "stop", t + float(rng.uniform(0.5, 2.0))
-                backing = back_off if spec.reverse_between else 0.0
-            elif slips and front_nosings_crossed >= slips[0][0] and _mid_tread(crossings, dt, t, v, step_h):
-                _, k = slips.pop(0)
-                state, backing = "slip", k * step_h
-        if state == "stop":
-            v = 0.0
-            if t >= until:
-                state = "back" if backing > 0 else "drive"
-        elif state in ("slip", "back"):
-            v_back = 6.0 if state == "slip" else 2.5
-            move = min(v_back * dt, backing)
-            backing -= move
-            xc -= d * move * math.cos(th)
-            v = 0.0
-            if backing <= 1e-9:
-                state = "drive"
-        xc += d * v * dt * math.cos(th)
+        for i, beam in enumerate(beams):
+            for tc, k in beam.sense(t, dt, motion.xc, zc, th):
+                crossings.append((tc, i, k))
+                if i == 0:
+                    motion.front_nosings_crossed += 1
+                    if spec.mode == "descend" and k == spec.steps and eow_t is None:
+                        eow_t = tc
+        motion.advance(t, dt, th, crossings)
         t += dt
-    events = true_events(crossings)
+    front, rear = beams
     return Trace(
         spec,
         np.asarray(ts),
-        np.asarray(fa, dtype=np.int64),
-        np.asarray(ra, dtype=np.int64),
-        np.asarray(fi),
-        np.asarray(ri),
+        np.asarray(front.adc, dtype=np.int64),
+        np.asarray(rear.adc, dtype=np.int64),
+        np.asarray(front.distance),
+        np.asarray(rear.distance),
         np.asarray(pitch),
-        events,
+        true_events(crossings),
         eow_t,
     )
+
+
+def _start_and_goal(
+    spec: TraceSpec, stairs: Staircase, profile: PlatformProfile, rng: np.random.Generator
+) -> tuple[float, float]:
+    """Where the chassis centre starts and where the run ends, per mode."""
+    half = profile.chassis_length_in / 2
+    x_top = stairs.landing_x_in
+    if spec.mode == "ascend":
+        # Level on the floor, the raised flippers a few inches short of meeting nosing 1.
+        return -half - spec.run_in - 4.0 - float(rng.uniform(0, 10)), x_top + half + 8.0
+    if spec.mode == "descend":
+        return x_top + half + 6.0 + float(rng.uniform(0, 10)), -half - 8.0
+    # On the flight all the way: both plank ends on nosings.
+    xc = half + spec.run_in + float(rng.uniform(0, spec.run_in))
+    # Start with the front beam in a pocket, so the first nosing is approached from afar.
+    beta = math.atan2(spec.rise_in, spec.run_in)
+    xf = xc + profile.ir_front_x_in * math.cos(beta)
+    xc += (0.6 * spec.run_in - xf % spec.run_in) % spec.run_in
+    x_goal = x_top - half - spec.run_in
+    # End with the front beam mid-tread too: a crossing needs some travel past it to be seen.
+    xg = x_goal + profile.ir_front_x_in * math.cos(beta)
+    return xc, x_goal + (0.5 * spec.run_in - xg) % spec.run_in
+
+
+class _Beam:
+    """One GP2D12 on the chassis: its readings, its true ranges, and the nosings it crosses.
+
+    A nosing changes side of the beam between two ticks; it is a crossing the sensor sees when the
+    nosing lies within an inch of the range read at either tick (not occluded by a nearer step)."""
+
+    def __init__(self, sensor: _Sensor, model: GP2D12Model, surface: StairSurface) -> None:
+        self.sensor, self.model, self.surface = sensor, model, surface
+        self.nosings = [surface.nosing(k) for k in range(1, surface.stair.steps + 1)]
+        self.adc: list[int] = []
+        self.distance: list[float] = []
+        self._sides: list[float] | None = None
+        self._prev_dist = math.inf
+
+    def sense(self, t: float, dt: float, xc: float, zc: float, th: float) -> list[tuple[float, int]]:
+        """Read the beam at ``t``; return the nosings it crossed since the last tick, as
+        ``(time of the crossing, nosing 1..steps)``."""
+        px, pz, dx, dz = self.sensor.ray(xc, zc, th)
+        dist = self.surface.raycast(px, pz, dx, dz, MAX_RANGE_IN)
+        self.adc.append(self.model.sample(t, dist))
+        self.distance.append(dist if math.isfinite(dist) else MAX_RANGE_IN)
+        side = [(nx - px) * dz - (nz - pz) * dx for nx, nz in self.nosings]
+        crossed = []
+        old = self._sides
+        if old is not None:
+            for k, (was, now) in enumerate(zip(old, side, strict=True)):
+                if (was < 0) != (now < 0):
+                    nx, nz = self.nosings[k]
+                    along = (nx - px) * dx + (nz - pz) * dz
+                    if min(abs(along - dist), abs(along - self._prev_dist)) < 1.0:
+                        w = was / (was - now) if was != now else 1.0
+                        crossed.append((t - dt + w * dt, k + 1))
+        self._sides, self._prev_dist = side, dist
+        return crossed
+
+
+class _Motion:
+    """The run's motion programme along the stair x: drive at a slowly varying speed, random stops,
+    one stop with a nosing between the sensors (and a back-off over it), slips back after given
+    nosings. Its draws are made at construction, in a fixed order, so a seed gives one programme."""
+
+    def __init__(
+        self, spec: TraceSpec, profile: PlatformProfile, rng: np.random.Generator, xc: float, x_goal: float
+    ) -> None:
+        self.spec, self.rng = spec, rng
+        self.d = -1.0 if spec.mode == "descend" else 1.0
+        self.xc, self.x_start, self.x_goal = xc, xc, x_goal
+        self.factor = _speed_factor(rng, spec.speed_variation)
+        self.stop_at = sorted(float(x) for x in rng.uniform(0.1, 0.9, spec.stops))  # fractions of the way
+        slip_after = sorted(int(j) for j in rng.choice(np.arange(2, 4), len(spec.slips)))
+        self.slips = list(zip(slip_after, spec.slips, strict=True))
+        self.between_at: int | None = int(rng.integers(1, max(2, spec.steps)))
+        # How far past the nosing the front beam stops (a fraction of the sensor spacing), and how
+        # far it then backs off (a fraction of a step): anywhere in between, not one tuned case.
+        self.between_in = float(rng.uniform(0.05, 0.8)) * profile.ir_sensor_offset_in
+        self.back_off = float(rng.uniform(0.2, 0.8)) * spec.run_in
+        self.state, self.until, self.backing = "drive", 0.0, 0.0
+        self.front_nosings_crossed = 0
+
+    def arrived(self) -> bool:
+        return (self.x_goal - self.xc) * self.d <= 0
+
+    def stop_for_good(self) -> None:
+        self.state, self.until = "stop", math.inf
+
+    def advance(self, t: float, dt: float, th: float, crossings: list[tuple[float, int, int]]) -> None:
+        """Move the chassis centre over the tick after ``t`` (pitch ``th``)."""
+        spec, d = self.spec, self.d
+        v = spec.speed_in_s * self.factor(t)
+        done = abs(self.xc - self.x_start) / max(abs(self.x_goal - self.x_start), 1e-9)
+        if self.state == "drive":
+            if self.stop_at and done >= self.stop_at[0]:
+                self.stop_at.pop(0)
+                self.state, self.until = "stop", t + float(self.rng.uniform(0.5, 2.0))
+            elif (
+                spec.stop_between
+                and self.between_at is not None
+                and _between(crossings, self.between_at)
+                and (t - crossings[-1][0]) * v >= self.between_in
+            ):
+                self.between_at = None
+                self.state, self.until = "stop", t + float(self.rng.uniform(0.5, 2.0))
+                self.backing = self.back_off if spec.reverse_between else 0.0
+            elif (
+                self.slips
+                and self.front_nosings_crossed >= self.slips[0][0]
+                and _mid_tread(crossings, dt, t, v, spec.run_in)
+            ):
+                _, k = self.slips.pop(0)
+                self.state, self.backing = "slip", k * spec.run_in
+        if self.state == "stop":
+            v = 0.0
+            if t >= self.until:
+                self.state = "back" if self.backing > 0 else "drive"
+        elif self.state in ("slip", "back"):
+            move = min((6.0 if self.state == "slip" else 2.5) * dt, self.backing)
+            self.backing -= move
+            self.xc -= d * move * math.cos(th)
+            v = 0.0
+            if self.backing <= 1e-9:
+                self.state = "drive"
+        self.xc += d * v * dt * math.cos(th)
 
 
 def _between(crossings: list[tuple[float, int, int]], nosing_index: int) -> bool:
