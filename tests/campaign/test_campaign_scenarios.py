@@ -251,3 +251,33 @@ def test_run_campaign_writes_one_flushed_line_per_run(monkeypatch):
     assert len(lines) == 5 == len(seen)
     assert [r["run"] for r in recs] == list(range(5))
     assert sorted(json.loads(x)["run"] for x in lines) == list(range(5))
+
+
+def test_the_steps_range_changes_the_step_count_only():
+    """Issue 12 draws 2-60 steps, issue 8 drew 2-20 (``ipd campaign --steps 2-20``): a run seed gives
+    the same base scenario with either; only the step count and the slips' nosings differ."""
+    moved = {"steps", "slips"}
+    for i in range(200):
+        wide, narrow = draw_scenario(7, i, slip_rate=0.5), draw_scenario(7, i, 0.5, steps_range=(2, 20))
+        assert 2 <= narrow.steps <= 20 and 2 <= wide.steps <= 60
+        a, b = vars_of(wide), vars_of(narrow)
+        assert {k: v for k, v in a.items() if k not in moved} == {
+            k: v for k, v in b.items() if k not in moved
+        }
+        assert [s.split(":")[0] for s in wide.slips] == [s.split(":")[0] for s in narrow.slips]
+    assert max(draw_scenario(7, i, steps_range=(2, 20)).steps for i in range(400)) == 20
+
+
+@pytest.mark.parametrize(("text", "want"), [("2-60", (2, 60)), ("2-20", (2, 20)), (" 5 - 5 ", (5, 5))])
+def test_steps_option_parses_lo_hi(text, want):
+    from ipd.cli.campaign import steps_range
+
+    assert steps_range(text) == want
+
+
+@pytest.mark.parametrize("text", ["60-2", "0-5", "2-201", "2", "a-b", "2.5-6"])
+def test_steps_option_refuses_bad_ranges(text):
+    from ipd.cli.campaign import steps_range
+
+    with pytest.raises(argparse.ArgumentTypeError):
+        steps_range(text)

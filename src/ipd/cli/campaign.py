@@ -2,7 +2,9 @@
 
 Writes ``DIR/runs.jsonl`` (one JSON line per run, in completion order, flushed as each completes) and
 ``DIR/summary.json``; prints one line. A progress bar goes to stderr when stderr is a terminal, never
-into piped output. Exit 0 when every run succeeded, 1 when some failed, 2 on bad arguments.
+into piped output. Exit 0 when every run succeeded, 1 when some failed, 2 on bad arguments; stopped
+by SIGINT (130) or SIGTERM (143), it writes the summary of the runs that finished. A run whose worker
+process dies is an ERROR run (the local pool replaces the worker), not the end of the campaign.
 """
 
 from __future__ import annotations
@@ -11,10 +13,11 @@ import argparse
 import json
 import os
 import re
+import signal
 import sys
 import time
 from collections.abc import Callable, Iterator
-from concurrent.futures import Executor, ProcessPoolExecutor
+from concurrent.futures import Executor
 from contextlib import contextmanager
 from typing import Any
 
@@ -23,11 +26,27 @@ from ipd.cli import args as kinds
 from ipd.cli.args import output_folder
 
 DEFAULT_OUT = "out/campaign"  # created with its parent; a folder given with --out needs its parent
+_STEPS = re.compile(r"^\s*(\d+)\s*-\s*(\d+)\s*$")
+
+
+def steps_range(text: str) -> tuple[int, int]:
+    """``--steps LO-HI``: whole numbers with LO <= HI, within what Set Behavior accepts."""
+    from ipd.core.stair_geometry import STEPS
+
+    m = _STEPS.match(text)
+    if m is None:
+        raise kinds.ArgError(f"{text!r} is not LO-HI (two whole numbers of steps, e.g. 2-60)")
+    lo, hi = int(m.group(1)), int(m.group(2))
+    if not STEPS[0] <= lo <= hi <= STEPS[1]:
+        raise kinds.ArgError(f"{text!r}: want {STEPS[0]} <= LO <= HI <= {STEPS[1]}")
+    return lo, hi
+
+
 _DASK = re.compile(r"^dask://([A-Za-z0-9_.\-]+|\[[0-9a-fA-F:]+\]):(\d{1,5})$")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from ipd.lab.campaign import DEFAULT_SLIP_RATE
+    from ipd.lab.campaign import DEFAULT_SLIP_RATE, STEPS
 
     parser.add_argument("--runs", type=kinds.count, required=True, help="number of runs")
     parser.add_argument("--seed", type=kinds.seed, required=True, help="campaign seed (>= 0)")
@@ -48,6 +67,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--slip-rate", type=kinds.probability, default=DEFAULT_SLIP_RATE, metavar="P",
         help=f"per run, chance of a yaw slip and, independently, of a slide down the flight "
         f"(default {DEFAULT_SLIP_RATE})",
+    )  # fmt: skip
+    parser.add_argument(
+        "--steps", type=steps_range, default=STEPS, metavar="LO-HI",
+        help=f"steps of a flight, drawn uniformly, inclusive (default {STEPS[0]}-{STEPS[1]}, issue 12; "
+        "2-20 is issue 8's draw); only the step count changes with it",
     )  # fmt: skip
     parser.add_argument("--controller", choices=("thesis", "predictive"), default="predictive")
     parser.add_argument(
@@ -90,7 +114,9 @@ def _check(args: argparse.Namespace) -> None:
 def _executor(spec: str, workers: int, timeout_s: float) -> Iterator[Executor]:
     """Local processes, or a Dask distributed Client's concurrent.futures face."""
     if spec == "local":
-        pool = ProcessPoolExecutor(max_workers=workers)
+        from ipd.lab.campaign import LocalPool
+
+        pool = LocalPool(max_workers=workers)
         try:
             yield pool
         finally:
@@ -111,6 +137,29 @@ def _executor(spec: str, workers: int, timeout_s: float) -> Iterator[Executor]:
         yield client.get_executor(pure=False)
     finally:
         client.close()
+
+
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM, handled as Ctrl-C is: a campaign started in the background from a non-interactive
+    shell ignores SIGINT, and ``kill``, systemd and batch schedulers send SIGTERM."""
+
+
+def _raise_terminated(signum: int, frame: Any) -> None:
+    raise _Terminated
+
+
+@contextmanager
+def _stopped_by_sigterm() -> Iterator[None]:
+    """While the runs run, SIGTERM stops the campaign like Ctrl-C (the summary of what finished)."""
+    try:
+        previous = signal.signal(signal.SIGTERM, _raise_terminated)
+    except ValueError:  # not the main thread (in-process callers): leave SIGTERM alone
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 @contextmanager
@@ -169,14 +218,21 @@ def run(args: argparse.Namespace) -> int:
         args.counter = ANDROS.counter
     scenarios = [
         campaign.draw_scenario(
-            args.seed, i, args.slip_rate, args.controller, args.counter, args.world, not args.ideal_surface
+            args.seed,
+            i,
+            args.slip_rate,
+            args.controller,
+            args.counter,
+            args.world,
+            not args.ideal_surface,
+            tuple(args.steps),
         )
         for i in range(args.runs)
     ]
     summary_path = os.path.join(args.out, "summary.json")
     t0 = time.monotonic()
     finished: list[dict[str, Any]] = []  # what completed, for the summary of an interrupted campaign
-    interrupted = False
+    interrupted: str | None = None  # the signal that stopped the campaign
     # The executor first: a campaign that cannot start (no scheduler) leaves the last one's files as
     # they were. Once it runs, the old summary goes with the runs.jsonl it summed up.
     with _executor(args.executor, args.workers, args.connect_timeout) as pool, _progress(args.runs) as bar:
@@ -191,11 +247,11 @@ def run(args: argparse.Namespace) -> int:
             finished.append(rec)
             bar(rec)
 
-        with out:
+        with out, _stopped_by_sigterm():
             try:
                 records = campaign.run_campaign(scenarios, pool, out, on_done)
-            except KeyboardInterrupt:
-                interrupted = True
+            except KeyboardInterrupt as exc:
+                interrupted = "SIGTERM" if isinstance(exc, _Terminated) else "SIGINT"
                 records = sorted(finished, key=lambda r: r["run"])
     wall = time.monotonic() - t0
     config = {
@@ -211,7 +267,7 @@ def run(args: argparse.Namespace) -> int:
         "ranges": {
             "rise_in": campaign.RISE_IN,
             "run_in": campaign.RUN_IN,
-            "steps": campaign.STEPS,
+            "steps": tuple(args.steps),
             "heading_deg": (0.0, 360.0),
             "start_heading_off_deg": campaign.START_HEADING_OFF_DEG,
             "start_offset_in": campaign.START_OFFSET_IN,
@@ -236,16 +292,17 @@ def run(args: argparse.Namespace) -> int:
     summary = campaign.summarize(records, config)
     summary["wall_time_s"] = round(wall, 2)
     if interrupted:
-        summary["interrupted"] = {"finished": len(records), "of": args.runs}
+        summary["interrupted"] = {"finished": len(records), "of": args.runs, "by": interrupted}
     with open(summary_path, "w", encoding="utf-8") as f:
         json.dump(summary, f, indent=2)
         f.write("\n")
     if interrupted:
         print(
-            f"interrupted: {len(records)} of {args.runs} runs finished; their summary is in {summary_path}",
+            f"interrupted: {len(records)} of {args.runs} runs finished ({interrupted}); "
+            f"their summary is in {summary_path}",
             file=sys.stderr,
         )
-        return 130
+        return 143 if interrupted == "SIGTERM" else 130
     print(
         f"{summary['runs']} runs, {summary['successes']} successes ({100 * summary['success_rate']:.1f} %), "
         f"{len(summary['failure_classes'])} failure classes, {wall:.1f} s wall; {summary_path}"

@@ -6,20 +6,26 @@ simulator's seed, so a run is a pure function of it and one ``ipd sim`` command 
 (:meth:`Scenario.command`, ``--record`` included). A run is what the service does: the one closed loop
 (``ipd.service.closed_loop``) through the Controller, the behaviour started by a Set Behavior datagram
 that carries the rise and run in whole inches while the world keeps the drawn fractional ones. The
-campaign itself only fans the runs out to an executor (local processes
-or a Dask cluster), writes each run as one JSON line when it completes and summarises them
-(:func:`summarize`). Ranges and rates: docs/CAMPAIGN.md.
+campaign itself only fans the runs out to an executor (local processes, :class:`LocalPool`, or a Dask
+cluster), writes each run as one JSON line when it completes and summarises them
+(:func:`summarize`). A run whose worker process dies (the OOM killer, a signal) is an ERROR record
+naming the death; the other runs go on. Ranges and rates: docs/CAMPAIGN.md.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
+import multiprocessing
 import re
 import shlex
-from collections import Counter
+import signal
+import threading
+from collections import Counter, deque
 from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import Executor, as_completed
+from concurrent.futures import Executor, Future, as_completed
 from dataclasses import asdict, dataclass, replace
+from multiprocessing.connection import wait
 from typing import IO, Any
 
 import numpy as np
@@ -31,7 +37,7 @@ from ipd.service import simulate
 
 RISE_IN = (6.0, 8.5)  # issue 8
 RUN_IN = (9.0, 12.0)  # issue 8
-STEPS = (2, 20)  # issue 8, inclusive
+STEPS = (2, 60)  # issue 12 ("Stairs 2-60 steps"; issue 8 drew 2-20: `--steps 2-20`), inclusive
 START_HEADING_OFF_DEG = 120.0  # issue 8: start heading off the stair heading by up to this much
 START_OFFSET_IN = (20.0, 48.0)  # front axle to riser 1 / the edge; > the 16 in flipper, so it starts clear
 YAW_SLIP_DEG = (3.0, 15.0)  # a heading kick the skew guard must correct (thesis 3.2.5: < 25 deg recoverable)
@@ -129,16 +135,18 @@ def draw_scenario(
     counter: str = ANDROS.counter,
     world: str = "kinematic",
     surface: bool = True,
+    steps_range: tuple[int, int] = STEPS,
 ) -> Scenario:
     """Run ``index``'s scenario, drawn from its run seed alone (the draw order is part of the format).
     ``surface`` False: the ideal flight (no overhang, rounding or texture; the campaigns before
-    issue 12's draws), the rest of the scenario unchanged."""
+    issue 12's draws), the rest of the scenario unchanged. ``steps_range`` (inclusive) changes the
+    step count only (and the slips' nosings, which scale with it); every other draw stays."""
     seed = run_seed(campaign_seed, index)
     rng = np.random.default_rng(seed)
     direction = "ascend" if rng.random() < 0.5 else "descend"
     rise = round(float(rng.uniform(*RISE_IN)), 2)
     run = round(float(rng.uniform(*RUN_IN)), 2)
-    steps = int(rng.integers(STEPS[0], STEPS[1] + 1))
+    steps = int(rng.integers(steps_range[0], steps_range[1] + 1))
     heading = round(float(rng.uniform(0.0, 360.0)), 1)
     offset = round(float(rng.uniform(*START_OFFSET_IN)), 1)
     off = float(rng.uniform(-START_HEADING_OFF_DEG, START_HEADING_OFF_DEG))
@@ -238,7 +246,17 @@ def run_one(scenario: Scenario) -> dict[str, Any]:
             surface=scenario.surface(),
         )
     except Exception as exc:  # a bug in a run must not end the campaign
-        summary = {"result": "ERROR", "reason": f"{type(exc).__name__}: {exc}", "steps": scenario.steps}
+        summary = error_summary(scenario, f"{type(exc).__name__}: {exc}")
+    return make_record(scenario, summary)
+
+
+def error_summary(scenario: Scenario, reason: str) -> dict[str, Any]:
+    """The summary of a run that did not finish: result ERROR, ``reason`` why."""
+    return {"result": "ERROR", "reason": reason, "steps": scenario.steps}
+
+
+def make_record(scenario: Scenario, summary: dict[str, Any]) -> dict[str, Any]:
+    """The runs.jsonl record of ``scenario`` with its run's ``summary``."""
     record: dict[str, Any] = {
         "run": scenario.index,
         "seed": scenario.seed,
@@ -259,11 +277,16 @@ def run_campaign(
     on_done: Callable[[dict[str, Any]], None] | None = None,
 ) -> list[dict[str, Any]]:
     """Submit every scenario to ``executor``; write each record to ``out`` as one flushed JSON line
-    as it completes; return the records sorted by run index."""
-    futures = [executor.submit(run_one, s) for s in scenarios]
+    as it completes; return the records sorted by run index. A run the executor could not finish
+    (its worker died: :class:`WorkerDied`, Dask's ``KilledWorker``, a broken pool) is an ERROR record
+    with that reason; the campaign goes on."""
+    futures = {executor.submit(run_one, s): s for s in scenarios}
     records = []
     for fut in as_completed(futures):
-        rec = fut.result()
+        try:
+            rec = fut.result()
+        except Exception as exc:
+            rec = make_record(futures[fut], error_summary(futures[fut], f"{type(exc).__name__}: {exc}"))
         out.write(json.dumps(rec, sort_keys=True) + "\n")
         out.flush()
         records.append(rec)
@@ -351,3 +374,183 @@ def summarize(records: list[dict[str, Any]], config: dict[str, Any]) -> dict[str
         }
     )
     return summary
+
+
+class WorkerDied(RuntimeError):
+    """A :class:`LocalPool` worker process ended while it ran a task (a signal, ``os._exit``)."""
+
+    def __init__(self, exitcode: int | None) -> None:
+        self.exitcode = exitcode
+        super().__init__(f"worker process died ({describe_exit(exitcode)})")
+
+
+def describe_exit(exitcode: int | None) -> str:
+    """A process's exit code in words: "killed by SIGKILL", "exit code 3"."""
+    if exitcode is not None and exitcode < 0:
+        try:
+            return f"killed by {signal.Signals(-exitcode).name}"
+        except ValueError:
+            return f"killed by signal {-exitcode}"
+    return f"exit code {exitcode}"
+
+
+def _worker(conn: Any) -> None:
+    """A :class:`LocalPool` process: run each ``(fn, args, kwargs)`` received, send back ``(ok, value)``.
+    SIGINT is the campaign's to handle (a terminal's Ctrl-C reaches the whole process group)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    while True:
+        try:
+            task = conn.recv()
+        except (EOFError, OSError):
+            return
+        if task is None:
+            return
+        fn, args, kwargs = task
+        try:
+            reply = (True, fn(*args, **kwargs))
+        except BaseException as exc:  # SystemExit too: the task failed, the worker lives on
+            reply = (False, exc)
+        try:
+            conn.send(reply)
+        except Exception as exc:  # an unpicklable result or exception
+            conn.send((False, RuntimeError(f"cannot send the result back: {type(exc).__name__}: {exc}")))
+
+
+class _Slot:
+    __slots__ = ("conn", "future", "process")
+
+    def __init__(self, ctx: Any) -> None:
+        self.conn, child = ctx.Pipe()
+        self.process = ctx.Process(target=_worker, args=(child,), daemon=True)
+        self.process.start()
+        child.close()
+        self.future: Future[Any] | None = None
+
+
+class LocalPool(Executor):
+    """Local worker processes, one task each at a time, that survive their own deaths: when a worker
+    process dies (the OOM killer, a signal, ``os._exit``) the task it ran fails with
+    :class:`WorkerDied` naming how, a new process takes its place and every other task runs on
+    undisturbed. (``ProcessPoolExecutor`` instead breaks: every pending task fails.)
+    ``shutdown(cancel_futures=True)`` also terminates the workers still running a task: a stopped
+    campaign does not wait for its runs in flight."""
+
+    def __init__(self, max_workers: int, mp_context: Any = None) -> None:
+        if max_workers < 1:
+            raise ValueError("max_workers must be at least 1")
+        self._ctx = mp_context or multiprocessing.get_context()
+        self._n = max_workers
+        self._pending: deque[tuple[Future[Any], Callable[..., Any], tuple, dict]] = deque()
+        self._lock = threading.Lock()
+        self._wake_r, self._wake_w = self._ctx.Pipe(duplex=False)
+        self._closing = False
+        self._terminate = False
+        self._thread: threading.Thread | None = None
+        self.deaths: list[str] = []
+        """How each worker that died while running a task ended, in order."""
+
+    def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> Future[Any]:
+        fut: Future[Any] = Future()
+        with self._lock:
+            if self._closing:
+                raise RuntimeError("cannot submit to a LocalPool after shutdown")
+            self._pending.append((fut, fn, args, kwargs))
+            if self._thread is None:
+                self._thread = threading.Thread(target=self._dispatch, name="LocalPool", daemon=True)
+                self._thread.start()
+            self._wake_w.send(None)
+        return fut
+
+    def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
+        with self._lock:
+            self._closing = True
+            if cancel_futures:
+                self._terminate = True
+                while self._pending:
+                    self._pending.popleft()[0].cancel()
+            self._wake_w.send(None)
+            thread = self._thread
+        if wait and thread is not None:
+            thread.join()
+
+    def _next_task(self) -> tuple[Future[Any], Callable[..., Any], tuple, dict] | None:
+        with self._lock:
+            while self._pending:
+                task = self._pending.popleft()
+                if task[0].set_running_or_notify_cancel():
+                    return task
+            return None
+
+    def _dispatch(self) -> None:
+        slots: list[_Slot] = []
+        try:
+            while True:
+                for slot in slots:  # idle workers take the next tasks
+                    if slot.future is None and (task := self._next_task()) is not None:
+                        self._send(slot, task)
+                while len(slots) < self._n and self._pending:  # workers are started as work comes
+                    slot = _Slot(self._ctx)
+                    slots.append(slot)
+                    if (task := self._next_task()) is not None:
+                        self._send(slot, task)
+                with self._lock:
+                    closing, terminate, idle = self._closing, self._terminate, not self._pending
+                busy = [s for s in slots if s.future is not None]
+                if terminate or (closing and idle and not busy):
+                    return
+                ready = wait([self._wake_r, *(s.conn for s in slots), *(s.process.sentinel for s in slots)])
+                if self._wake_r in ready:
+                    while self._wake_r.poll():
+                        self._wake_r.recv()
+                for slot in list(slots):
+                    if (slot.conn in ready or slot.process.sentinel in ready) and not self._service(slot):
+                        slots.remove(slot)
+        finally:
+            for slot in slots:
+                if slot.future is None and not slot.process.is_alive():
+                    continue
+                if slot.future is None:
+                    with contextlib.suppress(OSError):
+                        slot.conn.send(None)
+                else:
+                    slot.process.terminate()
+            for slot in slots:
+                slot.process.join()
+                slot.conn.close()
+
+    def _send(self, slot: _Slot, task: tuple[Future[Any], Callable[..., Any], tuple, dict]) -> None:
+        fut, fn, args, kwargs = task
+        slot.future = fut
+        try:
+            slot.conn.send((fn, args, kwargs))
+        except Exception as exc:  # an unpicklable task fails alone; a dead worker is buried next
+            if not isinstance(exc, OSError):
+                slot.future = None
+                fut.set_exception(exc)
+
+    def _service(self, slot: _Slot) -> bool:
+        """Take ``slot``'s reply, or bury its worker if it has died; False when it is gone."""
+        try:
+            if slot.conn.poll():
+                ok, value = slot.conn.recv()
+                fut, slot.future = slot.future, None
+                if fut is not None:
+                    fut.set_result(value) if ok else fut.set_exception(value)
+                return True
+        except (EOFError, OSError):
+            pass  # the worker's end is closed: it has died
+        else:
+            if slot.process.is_alive():
+                return True
+        self._bury(slot)
+        return False
+
+    def _bury(self, slot: _Slot) -> None:
+        slot.process.join()
+        fut, slot.future = slot.future, None
+        if fut is not None:
+            died = WorkerDied(slot.process.exitcode)
+            self.deaths.append(str(died))
+            fut.set_exception(died)
+        slot.conn.close()
