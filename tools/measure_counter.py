@@ -18,9 +18,10 @@ K descents per staircase of the simulated world (``ipd.hardware.sim``, flipper g
 ``Perception`` and scores the final count against the nosings the front beam passed; ``--bench``
 times ``Perception.update`` (the counter's cost inside the 20 Hz tick) in microseconds.
 ``--campaign N`` runs the first N runs of the Monte Carlo campaign (``ipd.lab.campaign``: the real
-behaviour trees in the simulator, random ascents and descents, 2-20 steps, rise 6-8.5, run 9-12,
-slips) and reports how often ``steps_counted == steps_true == steps`` and how often the run is a
-campaign success (that, and SUCCESS with no hazard).
+behaviour trees in the simulator, random ascents and descents, the campaign's default steps (2-60;
+2-20 before 2026-12-22), rise 6-8.5, run 9-12, slips) and reports how often
+``steps_counted == steps_true == steps`` and how often the run is a campaign success (that, and
+SUCCESS with no hazard).
 """
 
 from __future__ import annotations

@@ -446,6 +446,8 @@ class LocalPool(Executor):
         self._wake_r, self._wake_w = self._ctx.Pipe(duplex=False)
         self._closing = False
         self._terminate = False
+        self._woken = False  # a wake-up is in the pipe: one is enough, the pipe never fills
+        self._slots: list[_Slot] = []  # the workers; changed under the lock
         self._thread: threading.Thread | None = None
         self.deaths: list[str] = []
         """How each worker that died while running a task ended, in order."""
@@ -456,10 +458,16 @@ class LocalPool(Executor):
             if self._closing:
                 raise RuntimeError("cannot submit to a LocalPool after shutdown")
             self._pending.append((fut, fn, args, kwargs))
+            if len(self._slots) < min(self._n, len(self._pending)):
+                # Forked here, from the caller's thread, as ProcessPoolExecutor does: only a
+                # replacement for a dead worker is forked from the dispatcher thread.
+                self._slots.append(_Slot(self._ctx))
             if self._thread is None:
                 self._thread = threading.Thread(target=self._dispatch, name="LocalPool", daemon=True)
                 self._thread.start()
-            self._wake_w.send(None)
+            if not self._woken:
+                self._woken = True
+                self._wake_w.send(None)
         return fut
 
     def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
@@ -483,33 +491,33 @@ class LocalPool(Executor):
             return None
 
     def _dispatch(self) -> None:
-        slots: list[_Slot] = []
         try:
             while True:
+                with self._lock:
+                    while len(self._slots) < min(self._n, len(self._pending) + self._busy()):
+                        self._slots.append(_Slot(self._ctx))  # a dead worker's replacement
+                    slots = list(self._slots)
                 for slot in slots:  # idle workers take the next tasks
                     if slot.future is None and (task := self._next_task()) is not None:
                         self._send(slot, task)
-                while len(slots) < self._n and self._pending:  # workers are started as work comes
-                    slot = _Slot(self._ctx)
-                    slots.append(slot)
-                    if (task := self._next_task()) is not None:
-                        self._send(slot, task)
                 with self._lock:
                     closing, terminate, idle = self._closing, self._terminate, not self._pending
-                busy = [s for s in slots if s.future is not None]
-                if terminate or (closing and idle and not busy):
+                if terminate or (closing and idle and not self._busy()):
                     return
                 ready = wait([self._wake_r, *(s.conn for s in slots), *(s.process.sentinel for s in slots)])
                 if self._wake_r in ready:
                     while self._wake_r.poll():
                         self._wake_r.recv()
-                for slot in list(slots):
+                    with self._lock:  # after the drain: a submit from now on sends a new wake-up
+                        self._woken = False
+                for slot in slots:
                     if (slot.conn in ready or slot.process.sentinel in ready) and not self._service(slot):
-                        slots.remove(slot)
+                        with self._lock:
+                            self._slots.remove(slot)
         finally:
+            with self._lock:
+                slots, self._slots = self._slots, []
             for slot in slots:
-                if slot.future is None and not slot.process.is_alive():
-                    continue
                 if slot.future is None:
                     with contextlib.suppress(OSError):
                         slot.conn.send(None)
@@ -518,6 +526,11 @@ class LocalPool(Executor):
             for slot in slots:
                 slot.process.join()
                 slot.conn.close()
+                if slot.future is not None:  # terminated by shutdown(cancel_futures=True)
+                    slot.future.set_exception(RuntimeError("terminated: the pool was shut down"))
+
+    def _busy(self) -> int:
+        return sum(s.future is not None for s in self._slots)
 
     def _send(self, slot: _Slot, task: tuple[Future[Any], Callable[..., Any], tuple, dict]) -> None:
         fut, fn, args, kwargs = task
