@@ -24,6 +24,7 @@ primitive); spheres keep every contact a cheap sphere/box test.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from ipd.core.profile import PlatformProfile
@@ -40,6 +41,28 @@ LB = 0.45359237  # kg per lb
 # or catch on a nosing, keep 1.5 in (nv 260 instead of 300: each wheel is two joints).
 WHEEL_PITCH_IN = 1.0
 FLIPPER_WHEEL_PITCH_IN = 1.5
+
+
+def groove_tilt_rad(profile: PlatformProfile) -> float:
+    """The most a nosing's contact normal on the main belt's wheel row tilts from the belt's own:
+    asin(pitch / 2 r), 9.6 deg for 3 in wheels every 1 in."""
+    return math.asin(WHEEL_PITCH_IN / (2.0 * profile.track_radius_in))
+
+
+def contact_friction(traction: float, profile: PlatformProfile) -> float:
+    """The MuJoCo friction coefficient that gives the wheel row a belt's ``traction`` on a nosing.
+
+    A continuous belt of traction coefficient mu climbs a slope beta while tan(beta) < mu; the wheel
+    row, meeting a nosing in a groove with its normal tilted by up to ``groove_tilt_rad``, only while
+    tan(beta + tilt) < its contact friction. The flight's friction is the belt's (a property of the
+    surface and the cleated band: ``StairOptions.friction``); the model's contacts get
+    tan(atan(mu) + tilt), so the wheel row climbs exactly where the belt would. Where a wheel's
+    bottom meets a flat tread (no tilt) that grips more than mu (1.37x at mu 0.6, 1.22x at 1.2): slides
+    and spins on a flat surface start a little later than a belt's. The flippers' rows (1.5 in,
+    14.5 deg) get the main belt's correction: they carry load only while they reach or catch."""
+    return math.tan(math.atan(traction) + groove_tilt_rad(profile))
+
+
 # Idlers sit this far inside the belt line, the end rollers on it: on flat ground a belt bears on its
 # end rollers (8 contacts for the robot, not 48, which is most of the step's cost) and a nosing pressing
 # the belt between them meets an idler after 0.1 in.
@@ -234,7 +257,8 @@ def world_mjcf(profile: PlatformProfile, flight: Flight) -> str:
     lay = layout(profile)
     body, acts = robot_mjcf(profile, lay)
     stair = []
-    for name, kind, pos, size, mu in flight.geoms():
+    for name, kind, pos, size, traction in flight.geoms():
+        mu = f"{contact_friction(traction, profile):.6g}"
         stair.append(
             f'<geom name="{name}" type="{kind}" pos="{_f(*pos)}" size="{_f(*size)}" '
             + ('euler="90 0 0" ' if kind == "cylinder" else "")

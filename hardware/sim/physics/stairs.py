@@ -27,8 +27,9 @@ RISER_THICKNESS_IN = 1.0  # the riser board
 WALL_HEIGHT_IN = 36.0  # a side wall's height above the treads (a handrail wall)
 # Effective traction coefficient of the Andros' cleated urethane belts on a tread and its nosing
 # (engineering figures; cleats hook over an edge, so above rubber-on-concrete's sliding 0.6-0.8):
-# wet stone/tile 0.6, sealed concrete 1.0, carpet 1.2 (cleats bite into the pile). Below ~0.9 the
-# model's belt (a row of wheels) stalls on a nosing: docs/physics_world.md.
+# wet stone/tile 0.6, sealed concrete 1.0, carpet 1.2 (cleats bite into the pile). A belt climbs a
+# flight of pitch beta while tan(beta) < mu; the model's wheel rows are given the friction that
+# makes that so (``model.contact_friction``).
 FRICTION_RANGE = (0.6, 1.2)
 
 Side = Literal["wall", "open"]
@@ -40,7 +41,7 @@ class StairOptions:
 
     overhang_in: float = 0.0
     nosing_radius_in: float = 0.0
-    friction: float = 1.0  # treads, nosings, risers, landing
+    friction: float = 1.0  # the belts' traction on treads, nosings, risers, landing (FRICTION_RANGE)
     floor_friction: float = 1.0  # the floor below and nothing else
     landing_depth_in: float = 120.0  # from the last nosing to the landing's back wall
     width_in: float = 44.0  # IBC 1011.2 minimum clear width
