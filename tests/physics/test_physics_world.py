@@ -19,7 +19,7 @@ from ipd.core.stair_geometry import StairParams
 from ipd.hardware.base import Hardware
 from ipd.hardware.sim import SimNoise, make_world
 from ipd.hardware.sim.physics import PhysicsRobot, StairOptions
-from ipd.hardware.sim.physics.model import layout
+from ipd.hardware.sim.physics.model import contact_friction, groove_tilt_rad, layout
 from ipd.hardware.sim.physics.stairs import IN, Flight
 from ipd.hardware.sim.scripted import ScriptedClimber, run
 
@@ -160,6 +160,27 @@ def test_it_climbs_a_flight_under_the_scripted_drive():
     limit = ANDROS.inclinometer_range_deg
     steep = [t.frame.pitch_deg for t in ticks if t.truth.pitch_deg > limit + 5.0]
     assert steep and all(p == pytest.approx(limit) for p in steep)
+
+
+def test_the_wheel_rows_contacts_carry_a_belts_traction_through_their_grooves():
+    tilt = groove_tilt_rad(ANDROS)
+    assert math.degrees(tilt) == pytest.approx(9.59, abs=0.01)  # 3 in wheels every 1 in
+    robot = PhysicsRobot(FLIGHT, "ascend", options=StairOptions(friction=0.8))
+    tread = robot.m.geom("tread2").friction[0]
+    assert tread == pytest.approx(math.tan(math.atan(0.8) + tilt), rel=1e-5)
+    assert contact_friction(0.6, ANDROS) < contact_friction(1.2, ANDROS)  # the draw's order is kept
+
+
+@pytest.mark.slow
+def test_a_steep_flight_is_climbed_where_a_belts_traction_holds():
+    """8.5 / 9 is 43.4 deg: a belt of traction 1.0 climbs it (tan 0.95); a wheel row given only
+    mu 1.0 stalled in a groove (it needs tan(43.4 + 9.6 deg) = 1.33)."""
+    steep = StairParams(8.5, 9.0, 3, heading_deg=90.0)
+    robot = PhysicsRobot(steep, "ascend", seed=2, options=StairOptions(friction=1.0))
+    climber = ScriptedClimber(robot, catch_deg=-45.0)
+    run(robot, climber, 90.0, until=lambda tr: climber.phase == "done")
+    assert climber.phase == "done"
+    assert robot.truth.nosings_passed == 3 and robot.truth.on_landing
 
 
 def test_flippers_in_line_butt_riser_one_and_the_tracks_slip():
