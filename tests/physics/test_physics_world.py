@@ -17,7 +17,7 @@ from ipd.core.frames import STOP, ActuatorCommand
 from ipd.core.profile import ANDROS
 from ipd.core.stair_geometry import StairParams
 from ipd.hardware.base import Hardware
-from ipd.hardware.sim import SimNoise, make_world
+from ipd.hardware.sim import LinearSlip, SimNoise, make_world
 from ipd.hardware.sim.physics import PhysicsRobot, StairOptions
 from ipd.hardware.sim.physics.model import layout
 from ipd.hardware.sim.physics.stairs import IN, Flight
@@ -155,7 +155,7 @@ def test_it_climbs_a_flight_under_the_scripted_drive():
     assert max(t.truth.ir_nosings_passed for t in ticks) == 3
     counts = [t.frame.ir_front_adc for t in ticks]
     assert max(counts) - min(counts) > 60
-    assert not kinds(robot) & {"fall", "tip_over"}
+    assert not kinds(robot) & {"fall", "tip_over", "riser_strike"}
     # the TCM2-20's inclinometer reads the 32.5 deg stair line as its +20 deg limit (profile)
     limit = ANDROS.inclinometer_range_deg
     steep = [t.frame.pitch_deg for t in ticks if t.truth.pitch_deg > limit + 5.0]
@@ -163,6 +163,8 @@ def test_it_climbs_a_flight_under_the_scripted_drive():
 
 
 def test_flippers_in_line_butt_riser_one_and_the_tracks_slip():
+    """Driven into riser 1 with the flippers in line, the flipper belts hit its face harder than the
+    drive can press quasi-statically (a strike), and the belts slip more than half a tread's travel."""
     robot = PhysicsRobot(FLIGHT, "ascend", seed=1, start_offset_in=20.0)
     drive(robot, ActuatorCommand(60.0, 0.0, 0.0, 0.0), 0.0, 6.0)
     found = kinds(robot)
@@ -170,6 +172,64 @@ def test_flippers_in_line_butt_riser_one_and_the_tracks_slip():
     assert "track_slip" in found
     strike = next(h for h in robot.hazards if h.kind == "riser_strike")
     assert "front flipper" in strike.detail and "riser1" in strike.detail
+
+
+def test_a_flipper_hitting_a_riser_is_a_strike_above_what_the_drive_can_press():
+    """The strike line is both tracks' drive force plus the weight's share a slope can turn onto a face
+    (level: 2 x track_drive_force_n). Rolling into riser 1 at 1 m/s the flipper tips hit it far above
+    that. (A climb's press below it: test_the_controllers_climb_presses_nosing_faces_without_a_strike.)"""
+    limit = 2.0 * ANDROS.track_drive_force_n
+    robot = PhysicsRobot(FLIGHT, "ascend", seed=1, start_offset_in=17.0)  # flipper tips 1 in from riser 1
+    assert robot.strike_limit_n(0.0) == pytest.approx(limit)
+    assert robot.strike_limit_n(math.radians(45.0)) == pytest.approx(limit + robot._weight_n / 2.0)
+    robot.read(0.0)
+    robot.d.qvel[0] = 1.0  # m/s towards the flight
+    drive(robot, STOP, 0.0, 1.0)
+    strikes = [h for h in robot.hazards if h.kind == "riser_strike"]
+    assert len(strikes) == 1 and "front flipper" in strikes[0].detail and "riser1" in strikes[0].detail
+    assert robot.max_face_n["front flipper"] > 2.0 * limit
+
+
+@pytest.mark.slow
+def test_the_controllers_climb_presses_nosing_faces_without_a_strike():
+    """Today's controller climbing a 7/11 flight presses the nosings' faces with the belts harder than
+    half the robot's weight (how a track climbs an edge), below what the drive can press: no strike."""
+    from ipd.service.simulate import run_behavior
+
+    seen: list[PhysicsRobot] = []
+    summary = run_behavior(
+        "ascend", StairParams(7.0, 11.0, 6, 0.0), seed=3, world="physics",
+        observer=lambda tick: seen.append(tick.robot) if not seen else None,
+    )  # fmt: skip
+    robot = seen[0]
+    assert summary["result"] == "SUCCESS" and summary["steps_counted"] == 6
+    assert "riser_strike" not in {h["kind"] for h in summary["hazards"]}
+    assert robot._weight_n / 2.0 < robot.max_face_n["main tracks"] < 2.0 * ANDROS.track_drive_force_n
+
+
+def test_at_a_crawl_the_belts_are_judged_over_a_tread_run_and_do_not_slip():
+    robot = PhysicsRobot(FLIGHT, "ascend", seed=1, start_offset_in=60.0, noise=SimNoise.none())
+    x0 = robot.truth.x_in
+    drive(robot, ActuatorCommand(15.0, 0.0, 0.0, 0.0), 0.0, 12.0)  # 1.2 in/s: one 11 in run in 9 s
+    assert robot.truth.x_in - x0 > FLIGHT.run_in
+    assert "track_slip" not in kinds(robot)
+
+
+def test_a_slide_carries_the_robot_down_at_its_speed_and_is_not_a_track_slip():
+    """A LinearSlip: the tracks lose traction, the commanded drive moves nothing and the robot goes
+    down the flight (backwards on an ascent) ``steps * run`` at ``speed_in_s``."""
+    slide = LinearSlip(1.0, at_t=1.0, speed_in_s=6.0)
+    robot = PhysicsRobot(FLIGHT, "ascend", seed=1, start_offset_in=60.0, disturbances=[slide])
+    xs = []
+    for k in range(0, 20 * 5):
+        robot.read(k / 20)
+        robot.write(ActuatorCommand(50.0, 0.0, 0.0, 0.0), k / 20)
+        xs.append(robot.truth.x_in)
+    start, lowest = xs[20], min(xs)
+    assert start - lowest == pytest.approx(FLIGHT.run_in, abs=1.0)  # slid one run back, driven forward
+    assert (xs[30] - xs[50]) / 1.0 == pytest.approx(slide.speed_in_s, rel=0.1)  # at the slide's speed
+    assert xs[-1] > lowest + 2.0  # traction back: it drives forward again
+    assert not kinds(robot)
 
 
 def test_a_drop_without_contact_is_a_fall():

@@ -81,6 +81,14 @@ TIMESTEP_S = 0.0125  # 4 steps a 20 Hz tick
 # 0.025 s a loaded contact settles within ~0.1 mm, far inside the belt's own compliance.
 CONTACT_TIMECONST_S = 2 * TIMESTEP_S
 SOLVER_ITERATIONS = 4  # Newton converges in 1-3 here; a cap, not a target
+# Friction cones: elliptic. MuJoCo's pyramidal cone writes a contact's force along the edges
+# n +- mu t, coupling the normal force to the friction, and sliding contacts under it gain energy in
+# this model (our reading of the cause: the soft constraint's reference acceleration along an edge
+# sees a slipping wheel's mu v_t as approach). Measured on a level landing, belts at 50 % for 3 s
+# with the treads at mu 0.05 (every wheel slipping): the pyramidal cone threw the robot 1700 in up at
+# over 1000 in/s (nearer the edge the integration diverged); at mu 0.3, 900 in/s. With elliptic
+# cones the robot drove 11 in at 4-8 in/s, as its belts.
+FRICTION_CONE = "elliptic"
 # Contact filtering (MuJoCo collides a pair when contype & conaffinity matches either way): robot
 # geoms collide with the stairs, never with each other; only the end rollers and the belly with the
 # flat floor, which can never press a belt between its rollers (an idler-floor pair is a narrow-phase
@@ -244,7 +252,7 @@ def world_mjcf(profile: PlatformProfile, flight: Flight) -> str:
     return f"""<mujoco model="andros_on_stairs">
 <compiler angle="degree" autolimits="true"/>
 <option timestep="{TIMESTEP_S}" integrator="implicitfast" iterations="{SOLVER_ITERATIONS}" ls_iterations="4"
-        cone="pyramidal" gravity="0 0 -9.81"/>
+        cone="{FRICTION_CONE}" gravity="0 0 -9.81"/>
 <size memory="8M"/>
 <default><geom solref="{CONTACT_TIMECONST_S} 1"/></default>
 <visual><global offwidth="960" offheight="540"/></visual>

@@ -42,13 +42,26 @@ SETTLE_S = 1.0  # the robot is dropped 0.1 in above its start surface and settle
 FALL_DROP_IN = 2.0  # issue 13: a drop of more than 2 in with no contact
 TIP_DWELL_S = 0.25  # centre of mass beside the support polygon this long: rolling over, not a bounce
 STRIKE_NORMAL_MAX_Z = math.sin(math.radians(20.0))  # a contact normal within 20 deg of horizontal
-STRIKE_FORCE_FRACTION = 0.5  # ... pressing with more than half the robot's weight: butting a face
+# A strike is a face force the robot cannot press quasi-statically. Standing or driving slowly, a
+# horizontal push on a face is carried by the belts' traction, at most both tracks' drive force
+# (2 x ``track_drive_force_n``), plus what a slope turns of the weight onto the face: resting on a
+# slope at pitch theta the weight's share along it is W sin(theta), of which cos(theta) is horizontal,
+# W sin(theta) cos(theta) (W / 2 at most, at 45 deg). A face force above that needs the robot's
+# momentum (an impact) or more push than the motors have; a climb's press on a nosing's face, how a
+# track climbs, stays below it.
+_STRIKE_DRIVE_SIDES = 2.0
 STALL_SPEED_FRACTION = 0.25  # "not moving": under a quarter of the commanded rate
-SLIP_WINDOW_S = 1.0  # track slip judged over one second of straight driving
+# Track slip is judged over one tread run of belt travel (the flight's own period): climbing or
+# descending, the belts meet one nosing per run and slip and rock over it, the chassis's origin moving
+# against the belt as it pitches; a window of one run averages over a whole nosing, at any belt speed
+# (at crawl speed a fixed 1 s window saw under 2 in of belt, a fraction of one nosing's lurch).
 SLIP_THRESHOLD = 0.5  # the robot made less than half the belt's travel
 SLIP_MIN_PCT = 10.0  # below 10 % drive the belt speed is too small to judge
 STALL_DWELL_S = 0.25  # a flipper servo above the motor's torque limit this long: stalled
-LOST_TRACTION_FACTOR = 0.05  # a LinearSlip: the tread friction drops to 5 % until the slide is done
+# A LinearSlip slides the robot down the flight at its ``speed_in_s``: the belts lose traction, so
+# the commanded drive moves nothing (it still counts as belt travel); the belts carry the robot down
+# the nosings at the slide's speed, contacts and all. Give up after this long a step (a stuck slide).
+SLIDE_GIVE_UP_S_PER_STEP = 3.0
 _NONE4 = (None, None, None, None)
 
 
@@ -125,7 +138,7 @@ class PhysicsRobot:
         for d in (*self._yaw, *self._slips):
             if (d.at_t is None) == (d.at_step is None):
                 raise ValueError(f"{d!r}: give exactly one of at_t, at_step")
-        self._slide: tuple[float, float, float] | None = None  # (start x, distance, give-up time)
+        self._slide: tuple[float, float, float, float] | None = None  # (start x, distance, speed, give up)
         self._t = 0.0
         self._step = 0  # physics steps since t = 0
         self._started = False
@@ -142,14 +155,14 @@ class PhysicsRobot:
         self._t_prev = 0.0
         # Hazard state.
         self._air_z: float | None = None
-        self._outside_since: float | None = None
+        self._support_hist: deque[tuple[float, list[tuple[float, float]]]] = deque()
         self._tipped = False
         self._striking: set[str] = set()
         self._stall_since: dict[str, float | None] = {"front": None, "rear": None}
         self._stalled = {"front": False, "rear": False}
-        self._slip_hist: deque[tuple[float, np.ndarray, np.ndarray, float, bool]] = deque()
+        self._slip_hist: deque[tuple[float, np.ndarray, np.ndarray, float, float]] = deque()
         self._slipping = False
-        self.max_strike_n = 0.0
+        self.max_face_n: dict[str, float] = {}  # the largest face force each part pressed, N
         self.contacts = 0
 
     # --- construction -------------------------------------------------------------------------------
@@ -163,10 +176,14 @@ class PhysicsRobot:
         self._robot_geom = np.array([m.geom_bodyid[g] in robot_bodies for g in range(m.ngeom)])
         self._geom_name = [name(mujoco.mjtObj.mjOBJ_GEOM, g) for g in range(m.ngeom)]
         self._part = [_part_of(n) for n in self._geom_name]
+        self._part_idx = np.array([_PARTS.index(p) for p in self._part])
+        self._face_geom = np.array(
+            [not self._robot_geom[g] and self._geom_name[g] != "floor" for g in range(m.ngeom)]
+        )
+        self._face_peak = np.zeros(len(_PARTS) * m.ngeom)  # (part, geom) -> the tick's peak face force
         self._stair_geoms = [
             g for g in range(m.ngeom) if not self._robot_geom[g] and self._geom_name[g] not in ("floor", "")
         ]
-        self._stair_friction = m.geom_friction[self._stair_geoms, 0].copy()
         self._jnt = {
             n: m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)] for n in ("front", "rear")
         }
@@ -273,7 +290,9 @@ class PhysicsRobot:
         target = round(t1 / self.m.opt.timestep)
         n = target - self._step
         if n > 0:
-            mujoco.mj_step(self.m, self.d, nstep=n)
+            for _ in range(n):  # one step at a time: an impact lasts a few steps, less than a tick
+                mujoco.mj_step(self.m, self.d)
+                self._face_forces()
             if self.d.warning[_BADQACC].number:
                 # MuJoCo reset the state to the model's origin: the run is over, say so.
                 raise PhysicsUnstable(f"MuJoCo reported an unstable simulation at t = {t1:.2f} s")
@@ -291,6 +310,8 @@ class PhysicsRobot:
         p, d = self.profile, self.d
         v = cmd.linear_x_pct * 0.01 * p.max_speed_in_s * IN
         w = -cmd.rotational_z_pct * 0.01 * math.radians(p.max_turn_rate_deg_s)  # + clockwise = -z
+        if self._slide is not None:  # no traction: the belts carry the robot down the flight
+            v, w = -self.facing * self._slide[2], 0.0
         half_gauge = p.track_gauge_in * IN / 2.0
         r = p.track_radius_in * IN
         d.ctrl[self._left] = (v - w * half_gauge) / r
@@ -341,21 +362,25 @@ class PhysicsRobot:
         self._truth = None
 
     def _start_slide(self, dist: LinearSlip) -> None:
-        """A slide down the flight: the treads lose traction (friction x 0.05) until the robot has
-        slid ``steps * run`` or 3 s per step have passed; the slide itself is physics."""
-        self.m.geom_friction[self._stair_geoms, 0] = self._stair_friction * LOST_TRACTION_FACTOR
+        """A slide down the flight: the tracks lose traction, so the commanded drive moves nothing
+        (it still counts as belt travel), and the belts carry the robot down the flight at the
+        slide's ``speed_in_s`` until it has slid ``steps * run`` (or SLIDE_GIVE_UP_S_PER_STEP a step
+        has passed); going down the nosings is physics. The kinematic world's LinearSlip is the
+        same motion at the same speed."""
         self._slide = (
             float(self.d.qpos[0]),
             dist.steps * self.params.run_in * IN,
-            self._t + 3.0 * dist.steps,
+            dist.speed_in_s * IN,
+            self._t + SLIDE_GIVE_UP_S_PER_STEP * dist.steps,
         )
+        self._apply(self.link.effective)
 
     def _check_slide(self) -> None:
         assert self._slide is not None
-        x0, dist, give_up = self._slide
+        x0, dist, _, give_up = self._slide
         if abs(float(self.d.qpos[0]) - x0) >= dist or self._t >= give_up:
-            self.m.geom_friction[self._stair_geoms, 0] = self._stair_friction
             self._slide = None
+            self._apply(self.link.effective)
 
     # --- pose -----------------------------------------------------------------------------------------
     def _chassis_frame(self) -> tuple[np.ndarray, np.ndarray]:
@@ -479,30 +504,43 @@ class PhysicsRobot:
         self._hazards.append(Hazard(kind, t, detail))
         self._truth = None
 
+    def _face_forces(self) -> None:
+        """Each robot part's summed normal force on each stair geom through contacts whose normal is
+        within 20 deg of horizontal (a face), this physics step; the tick keeps the peak."""
+        d = self.d
+        n = d.ncon
+        if n == 0:
+            return
+        con = d.contact
+        g1, g2 = con.geom1[:n], con.geom2[:n]
+        r1 = self._robot_geom[g1]
+        robot, other = np.where(r1, g1, g2), np.where(r1, g2, g1)
+        adr = con.efc_address[:n]
+        ok = (r1 != self._robot_geom[g2]) & self._face_geom[other] & (adr >= 0)
+        ok &= np.abs(con.frame[:n, 2]) < STRIKE_NORMAL_MAX_Z
+        if not ok.any():
+            return
+        key = self._part_idx[robot[ok]] * self.m.ngeom + other[ok]
+        sums = np.bincount(key, weights=d.efc_force[adr[ok]], minlength=self._face_peak.size)
+        np.maximum(self._face_peak, sums, out=self._face_peak)
+
     def _hazard_checks(self, t: float) -> None:
         m, d = self.m, self.d
         n = d.ncon
         g1, g2 = d.contact.geom1[:n], d.contact.geom2[:n]
-        support: list[tuple[float, float]] = []
-        force = np.zeros(6)
-        strike_limit = STRIKE_FORCE_FRACTION * self._weight_n
+        pitch, roll, _ = self._pitch_roll_yaw()
+        strike_limit = self.strike_limit_n(pitch)
         striking: set[str] = set()
+        touch = self._robot_geom[g1] != self._robot_geom[g2]
+        support = [(float(x), float(y)) for x, y in d.contact.pos[:n][touch, :2]]
+        self._face_forces()  # the state the tick ends on (the first tick steps nothing)
         pushes: dict[tuple[str, str], float] = {}
-        for i in range(n):
-            a, b = int(g1[i]), int(g2[i])
-            ra, rb = self._robot_geom[a], self._robot_geom[b]
-            if ra == rb:
-                continue
-            robot, other = (a, b) if ra else (b, a)
-            c = d.contact[i]
-            support.append((float(c.pos[0]), float(c.pos[1])))
-            if abs(float(c.frame[2])) < STRIKE_NORMAL_MAX_Z and self._geom_name[other] != "floor":
-                mujoco.mj_contactForce(m, d, i, force)
-                part = self._part[robot]
-                key = (part, self._geom_name[other])
-                pushes[key] = pushes.get(key, 0.0) + float(force[0])
+        for k in np.flatnonzero(self._face_peak > 0.0):
+            part, face = _PARTS[k // m.ngeom], self._geom_name[k % m.ngeom]
+            pushes[(part, face)] = float(self._face_peak[k])
+        self._face_peak[:] = 0.0
         for (part, face), f in pushes.items():
-            self.max_strike_n = max(self.max_strike_n, f)
+            self.max_face_n[part] = max(self.max_face_n.get(part, 0.0), f)
             if f > strike_limit:
                 striking.add(part)
                 if part not in self._striking:
@@ -525,25 +563,26 @@ class PhysicsRobot:
             self._air_z = None
         self._z_prev = z
         # Tip-over: roll/pitch past the static limits, or the centre of mass outside the support.
-        pitch, roll, _ = self._pitch_roll_yaw()
         p = self.profile
         roll_lim = math.atan2(p.track_gauge_in / 2.0, p.com_height_in)
         pitch_lim = math.atan2(p.chassis_length_in / 2.0 + p.flipper_length_in, p.com_height_in)
         com = d.subtree_com[self._chassis]
-        outside = bool(support) and self._com_outside_sideways(support, com)
-        if outside:
-            if self._outside_since is None:
-                self._outside_since = t
-        else:
-            self._outside_since = None
+        # The support polygon is every contact the robot made over the last TIP_DWELL_S, not one
+        # physics step's: a loaded belt resting on both sides chatters in and out of contact on one of
+        # them from step to step (0.1 in of lift is 0.3 deg of roll), and a tick samples one step in 4.
+        hist = self._support_hist
+        hist.append((t, support))
+        while t - hist[0][0] > TIP_DWELL_S + 1e-9:
+            hist.popleft()
+        seen = [q for _, pts in hist for q in pts]
+        dwelt = t - hist[0][0] >= TIP_DWELL_S - 1e-9 and bool(seen) and self._com_outside_sideways(seen, com)
         over = abs(roll) > roll_lim or abs(pitch) > pitch_lim
-        dwelt = self._outside_since is not None and t - self._outside_since >= TIP_DWELL_S
         if (over or dwelt) and not self._tipped:
             why = (
                 f"roll {math.degrees(roll):+.0f} deg, pitch {math.degrees(pitch):+.0f} deg past the static "
                 f"limits ({math.degrees(roll_lim):.0f} / {math.degrees(pitch_lim):.0f} deg)"
                 if over
-                else f"centre of mass beside the support polygon for {TIP_DWELL_S} s"
+                else f"centre of mass beside every contact of the last {TIP_DWELL_S} s"
             )
             self._hazard("tip_over", t, why)
         self._tipped = over or dwelt
@@ -580,30 +619,44 @@ class PhysicsRobot:
                     f"for {STALL_DWELL_S} s at "
                     f"{math.degrees(q):+.0f} deg (motor limit {p.flipper_torque_limit_nm:.0f} N m)",
                 )
-        # Track slip over the last second of straight driving.
+        # Track slip over the last tread run of straight driving (not while a LinearSlip slides the
+        # robot: that traction loss is the disturbance, not the drive's).
         cmd = self.link.effective
+        sign = 1.0 if cmd.linear_x_pct > 0 else -1.0
         straight = abs(cmd.linear_x_pct) >= SLIP_MIN_PCT and cmd.rotational_z_pct == 0.0
-        pos, r = self._chassis_frame()
+        straight = straight and self._slide is None
         hist = self._slip_hist
-        hist.append((t, pos.copy(), r[:, 0].copy(), cmd.linear_x_pct, straight))
-        while hist and t - hist[0][0] > SLIP_WINDOW_S + 1e-9:
+        if not straight or (hist and hist[-1][4] != sign):
+            hist.clear()
+        if not straight:
+            return
+        pos, r = self._chassis_frame()
+        speed = abs(cmd.linear_x_pct) * 0.01 * p.max_speed_in_s
+        belt = hist[-1][3] + speed * (t - hist[-1][0]) if hist else 0.0
+        hist.append((t, pos.copy(), r[:, 0].copy(), belt, sign))
+        window = self.params.run_in
+        while len(hist) > 2 and belt - hist[1][3] >= window:
             hist.popleft()
-        if len(hist) >= 2 and t - hist[0][0] >= SLIP_WINDOW_S - 1e-9 and all(h[4] for h in hist):
-            t0, p0, ax0, _, _ = hist[0]
-            belt = (
-                sum(abs(h[3]) for h in list(hist)[1:]) * 0.01 * p.max_speed_in_s * (t - t0) / (len(hist) - 1)
+        t0, p0, ax0, belt0, _ = hist[0]
+        travel = belt - belt0
+        if travel < window:
+            return
+        axis = ax0 + r[:, 0]
+        made = sign * float(np.dot(pos - p0, axis / np.linalg.norm(axis))) / IN
+        slip = 1.0 - made / travel
+        if slip > SLIP_THRESHOLD and not self._slipping:
+            self._slipping = True
+            self._hazard(
+                "track_slip", t, f"made {made:.1f} in of {travel:.1f} in belt travel in {t - t0:.1f} s"
             )
-            sign = 1.0 if cmd.linear_x_pct > 0 else -1.0
-            axis = ax0 + r[:, 0]
-            made = sign * float(np.dot(pos - p0, axis / np.linalg.norm(axis))) / IN
-            slip = 1.0 - made / belt if belt > 0 else 0.0
-            if slip > SLIP_THRESHOLD and not self._slipping:
-                self._slipping = True
-                self._hazard(
-                    "track_slip", t, f"made {made:.1f} in of {belt:.1f} in belt travel in {SLIP_WINDOW_S} s"
-                )
-            elif slip < SLIP_THRESHOLD / 2:
-                self._slipping = False
+        elif slip < SLIP_THRESHOLD / 2:
+            self._slipping = False
+
+    def strike_limit_n(self, pitch_rad: float) -> float:
+        """The most face force the robot can press quasi-statically at this pitch: both tracks'
+        drive force plus the weight's horizontal share on a slope, W sin(pitch) cos(pitch)."""
+        drive = _STRIKE_DRIVE_SIDES * self.profile.track_drive_force_n
+        return drive + self._weight_n * abs(math.sin(pitch_rad) * math.cos(pitch_rad))
 
     def _com_outside_sideways(self, support: list[tuple[float, float]], com: np.ndarray) -> bool:
         """The centre of mass outside the support polygon across the robot: its horizontal offset
@@ -677,6 +730,9 @@ class PhysicsRobot:
             t, ir[0], ir[1], ir[2], ir[3], dwt[0], dwt[1], dwt[2], dwt[3], comp[0], comp[1], comp[2],
             t - last["ir"], t - last["dwt"], t - last["compass"],
         )  # fmt: skip
+
+
+_PARTS = ("belly", "front flipper", "rear flipper", "main tracks")
 
 
 def _part_of(geom: str) -> str:
