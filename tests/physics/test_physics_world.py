@@ -7,6 +7,7 @@ kinematic world, its sensors read like the hardware, and each hazard fires in a 
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 
 import mujoco
@@ -17,7 +18,7 @@ from ipd.core.frames import STOP, ActuatorCommand
 from ipd.core.profile import ANDROS
 from ipd.core.stair_geometry import StairParams
 from ipd.hardware.base import Hardware
-from ipd.hardware.sim import LinearSlip, SimNoise, make_world
+from ipd.hardware.sim import LinearSlip, SimNoise, YawSlip, make_world
 from ipd.hardware.sim.physics import PhysicsRobot, StairOptions
 from ipd.hardware.sim.physics.model import layout
 from ipd.hardware.sim.physics.stairs import IN, Flight
@@ -229,6 +230,20 @@ def test_a_slide_carries_the_robot_down_at_its_speed_and_is_not_a_track_slip():
     assert start - lowest == pytest.approx(FLIGHT.run_in, abs=1.0)  # slid one run back, driven forward
     assert (xs[30] - xs[50]) / 1.0 == pytest.approx(slide.speed_in_s, rel=0.1)  # at the slide's speed
     assert xs[-1] > lowest + 2.0  # traction back: it drives forward again
+    assert not kinds(robot)
+
+
+def test_a_yaw_slip_turns_the_robot_at_the_turn_rate_not_in_one_jump():
+    kick = YawSlip(-12.0, at_t=1.0)
+    robot = PhysicsRobot(FLIGHT, "ascend", seed=1, start_offset_in=60.0, disturbances=[kick])
+    skews = []
+    for k in range(0, 20 * 3):
+        robot.read(k / 20)
+        robot.write(ActuatorCommand(30.0, 0.0, 0.0, 0.0), k / 20)
+        skews.append(robot.truth.skew_deg)
+    assert skews[-1] == pytest.approx(kick.deg, abs=3.0)
+    steps = [abs(b - a) for a, b in itertools.pairwise(skews)]
+    assert max(steps) < ANDROS.max_turn_rate_deg_s / 20 * 1.5  # a turn at the profile's rate
     assert not kinds(robot)
 
 

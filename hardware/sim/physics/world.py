@@ -62,6 +62,9 @@ STALL_DWELL_S = 0.25  # a flipper servo above the motor's torque limit this long
 # the commanded drive moves nothing (it still counts as belt travel); the belts carry the robot down
 # the nosings at the slide's speed, contacts and all. Give up after this long a step (a stuck slide).
 SLIDE_GIVE_UP_S_PER_STEP = 3.0
+# A YawSlip turns the robot at the profile's turn rate (a motion, not a pose jump); give up after this
+# long per degree plus as long again (the turn meets a wall).
+TURN_GIVE_UP_S = 0.1
 _NONE4 = (None, None, None, None)
 
 
@@ -139,6 +142,7 @@ class PhysicsRobot:
             if (d.at_t is None) == (d.at_step is None):
                 raise ValueError(f"{d!r}: give exactly one of at_t, at_step")
         self._slide: tuple[float, float, float, float] | None = None  # (start x, distance, speed, give up)
+        self._turn: tuple[float, float, float] | None = None  # (start yaw, turn + clockwise, give up), rad
         self._t = 0.0
         self._step = 0  # physics steps since t = 0
         self._started = False
@@ -155,7 +159,8 @@ class PhysicsRobot:
         self._t_prev = 0.0
         # Hazard state.
         self._air_z: float | None = None
-        self._support_hist: deque[tuple[float, list[tuple[float, float]]]] = deque()
+        self._support_hist: deque[tuple[float, np.ndarray]] = deque()  # (tick, contact points x, y)
+        self._tick_support: list[np.ndarray] = []  # this tick's steps' contact points
         self._tipped = False
         self._striking: set[str] = set()
         self._stall_since: dict[str, float | None] = {"front": None, "rear": None}
@@ -292,7 +297,7 @@ class PhysicsRobot:
         if n > 0:
             for _ in range(n):  # one step at a time: an impact lasts a few steps, less than a tick
                 mujoco.mj_step(self.m, self.d)
-                self._face_forces()
+                self._step_contacts()
             if self.d.warning[_BADQACC].number:
                 # MuJoCo reset the state to the model's origin: the run is over, say so.
                 raise PhysicsUnstable(f"MuJoCo reported an unstable simulation at t = {t1:.2f} s")
@@ -303,6 +308,8 @@ class PhysicsRobot:
         self._t = max(self._t, t1)
         if self._slide is not None:
             self._check_slide()
+        if self._turn is not None:
+            self._check_turn()
 
     def _apply(self, cmd: ActuatorCommand) -> None:
         """The Andros embedded controller: belt speeds from linear X and rotational Z (skid steer:
@@ -312,6 +319,8 @@ class PhysicsRobot:
         w = -cmd.rotational_z_pct * 0.01 * math.radians(p.max_turn_rate_deg_s)  # + clockwise = -z
         if self._slide is not None:  # no traction: the belts carry the robot down the flight
             v, w = -self.facing * self._slide[2], 0.0
+        if self._turn is not None:  # a yaw slip: the robot turns at the profile's rate
+            w = -math.copysign(math.radians(p.max_turn_rate_deg_s), self._turn[1])
         half_gauge = p.track_gauge_in * IN / 2.0
         r = p.track_radius_in * IN
         d.ctrl[self._left] = (v - w * half_gauge) / r
@@ -334,7 +343,7 @@ class PhysicsRobot:
     def _trigger_time_disturbances(self, t: float) -> None:
         for dist in [x for x in self._yaw if x.at_t is not None and x.at_t <= t]:
             self._yaw.remove(dist)
-            self._kick_yaw(dist.deg)
+            self._start_turn(dist.deg)
         for dist in [x for x in self._slips if x.at_t is not None and x.at_t <= t]:
             self._slips.remove(dist)
             self._start_slide(dist)
@@ -345,21 +354,29 @@ class PhysicsRobot:
         k = self.truth.nosings_passed
         for dist in [x for x in self._yaw if x.at_step is not None and k >= x.at_step]:
             self._yaw.remove(dist)
-            self._kick_yaw(dist.deg)
+            self._start_turn(dist.deg)
         for dist in [x for x in self._slips if x.at_step is not None and k >= x.at_step]:
             self._slips.remove(dist)
             self._start_slide(dist)
 
-    def _kick_yaw(self, deg: float) -> None:
-        """A heading kick (+ clockwise): the chassis turned about the vertical through its origin."""
-        d = self.d
-        a = -math.radians(deg)
-        q = np.array([math.cos(a / 2), 0.0, 0.0, math.sin(a / 2)])
-        out = np.zeros(4)
-        mujoco.mju_mulQuat(out, q, d.qpos[3:7].copy())
-        d.qpos[3:7] = out
-        mujoco.mj_forward(self.m, d)
-        self._truth = None
+    def _start_turn(self, deg: float) -> None:
+        """A heading kick (+ clockwise) as a motion: the belts lose their grip on the heading and turn
+        the robot about the vertical at the profile's ``max_turn_rate_deg_s`` until it has turned
+        ``deg`` (or TURN_GIVE_UP_S a degree has passed: a wall or a nosing in the way stops it), the
+        commanded drive otherwise acting. A pose jump would put a 72 in robot's flipper tips 9 in
+        into the side walls of a 44 in flight at 14.5 deg, and the walls throw it back."""
+        _, _, yaw = self._pitch_roll_yaw()
+        self._turn = (yaw, math.radians(deg), self._t + TURN_GIVE_UP_S * (1.0 + abs(deg)))
+        self._apply(self.link.effective)
+
+    def _check_turn(self) -> None:
+        assert self._turn is not None
+        yaw0, want, give_up = self._turn
+        _, _, yaw = self._pitch_roll_yaw()
+        turned = -math.radians(_wrap180(math.degrees(yaw - yaw0)))  # + clockwise
+        if abs(turned) >= abs(want) or self._t >= give_up:
+            self._turn = None
+            self._apply(self.link.effective)
 
     def _start_slide(self, dist: LinearSlip) -> None:
         """A slide down the flight: the tracks lose traction, so the commanded drive moves nothing
@@ -504,9 +521,10 @@ class PhysicsRobot:
         self._hazards.append(Hazard(kind, t, detail))
         self._truth = None
 
-    def _face_forces(self) -> None:
-        """Each robot part's summed normal force on each stair geom through contacts whose normal is
-        within 20 deg of horizontal (a face), this physics step; the tick keeps the peak."""
+    def _step_contacts(self) -> None:
+        """This physics step's robot contacts, kept for the tick's hazards: where they are (the
+        support polygon) and each robot part's summed normal force on each stair geom through
+        contacts whose normal is within 20 deg of horizontal (a face); the tick keeps the peak."""
         d = self.d
         n = d.ncon
         if n == 0:
@@ -514,9 +532,11 @@ class PhysicsRobot:
         con = d.contact
         g1, g2 = con.geom1[:n], con.geom2[:n]
         r1 = self._robot_geom[g1]
+        touch = r1 != self._robot_geom[g2]
+        self._tick_support.append(con.pos[:n][touch, :2].copy())
         robot, other = np.where(r1, g1, g2), np.where(r1, g2, g1)
         adr = con.efc_address[:n]
-        ok = (r1 != self._robot_geom[g2]) & self._face_geom[other] & (adr >= 0)
+        ok = touch & self._face_geom[other] & (adr >= 0)
         ok &= np.abs(con.frame[:n, 2]) < STRIKE_NORMAL_MAX_Z
         if not ok.any():
             return
@@ -532,8 +552,9 @@ class PhysicsRobot:
         strike_limit = self.strike_limit_n(pitch)
         striking: set[str] = set()
         touch = self._robot_geom[g1] != self._robot_geom[g2]
-        support = [(float(x), float(y)) for x, y in d.contact.pos[:n][touch, :2]]
-        self._face_forces()  # the state the tick ends on (the first tick steps nothing)
+        touching = int(np.count_nonzero(touch))  # robot-stair contacts now
+        if not self._tick_support:  # the first tick steps nothing: its own state
+            self._step_contacts()
         pushes: dict[tuple[str, str], float] = {}
         for k in np.flatnonzero(self._face_peak > 0.0):
             part, face = _PARTS[k // m.ngeom], self._geom_name[k % m.ngeom]
@@ -550,10 +571,10 @@ class PhysicsRobot:
                         f"{part} pressed {f:.0f} N on {face}'s face (limit {strike_limit:.0f} N)",
                     )
         self._striking = striking
-        self.contacts = len(support)
+        self.contacts = touching
         z = float(d.qpos[2]) / IN
         # Fall: no contact at all, and the chassis has dropped > 2 in since contact was lost.
-        if not support:
+        if not touching:
             if self._air_z is None:
                 self._air_z = max(z, self._z_prev) if hasattr(self, "_z_prev") else z
             elif self._air_z - z > FALL_DROP_IN and self._air_z != math.inf:
@@ -567,15 +588,18 @@ class PhysicsRobot:
         roll_lim = math.atan2(p.track_gauge_in / 2.0, p.com_height_in)
         pitch_lim = math.atan2(p.chassis_length_in / 2.0 + p.flipper_length_in, p.com_height_in)
         com = d.subtree_com[self._chassis]
-        # The support polygon is every contact the robot made over the last TIP_DWELL_S, not one
-        # physics step's: a loaded belt resting on both sides chatters in and out of contact on one of
-        # them from step to step (0.1 in of lift is 0.3 deg of roll), and a tick samples one step in 4.
+        # The support polygon is every contact the robot made at every physics step of the last
+        # TIP_DWELL_S, not the tick's: a loaded belt pair resting on both belts chatters in and out of
+        # contact on one of them from step to step (0.1 in of lift is 0.3 deg of roll), a robot
+        # bouncing over nosings has steps with no contact at all, and a tick is one step in 4.
         hist = self._support_hist
-        hist.append((t, support))
+        hist.append((t, np.concatenate(self._tick_support) if self._tick_support else np.zeros((0, 2))))
+        self._tick_support = []
         while t - hist[0][0] > TIP_DWELL_S + 1e-9:
             hist.popleft()
-        seen = [q for _, pts in hist for q in pts]
-        dwelt = t - hist[0][0] >= TIP_DWELL_S - 1e-9 and bool(seen) and self._com_outside_sideways(seen, com)
+        seen = np.concatenate([pts for _, pts in hist])
+        full = t - hist[0][0] >= TIP_DWELL_S - 1e-9
+        dwelt = full and len(seen) > 0 and self._com_outside_sideways(seen, com)
         over = abs(roll) > roll_lim or abs(pitch) > pitch_lim
         if (over or dwelt) and not self._tipped:
             why = (
@@ -624,7 +648,7 @@ class PhysicsRobot:
         cmd = self.link.effective
         sign = 1.0 if cmd.linear_x_pct > 0 else -1.0
         straight = abs(cmd.linear_x_pct) >= SLIP_MIN_PCT and cmd.rotational_z_pct == 0.0
-        straight = straight and self._slide is None
+        straight = straight and self._slide is None and self._turn is None
         hist = self._slip_hist
         if not straight or (hist and hist[-1][4] != sign):
             hist.clear()
@@ -658,7 +682,7 @@ class PhysicsRobot:
         drive = _STRIKE_DRIVE_SIDES * self.profile.track_drive_force_n
         return drive + self._weight_n * abs(math.sin(pitch_rad) * math.cos(pitch_rad))
 
-    def _com_outside_sideways(self, support: list[tuple[float, float]], com: np.ndarray) -> bool:
+    def _com_outside_sideways(self, support: np.ndarray, com: np.ndarray) -> bool:
         """The centre of mass outside the support polygon across the robot: its horizontal offset
         along the chassis's lateral axis beyond every contact's. (Along the robot it leaves the
         polygon by design -- the nose goes over an apex or a landing edge and the flippers catch it;
@@ -669,9 +693,9 @@ class PhysicsRobot:
         if n < 1e-6:  # on its side: the roll limit has it
             return False
         lat /= n
-        ys = [lat[0] * x + lat[1] * y for x, y in support]
-        yc = lat[0] * float(com[0]) + lat[1] * float(com[1])
-        return not (min(ys) <= yc <= max(ys))
+        ys = support @ lat
+        yc = float(lat @ com[:2])
+        return not (float(ys.min()) <= yc <= float(ys.max()))
 
     # --- sensors --------------------------------------------------------------------------------------
     def _dropped(self, device: str, t: float) -> bool:
