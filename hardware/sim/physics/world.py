@@ -165,7 +165,9 @@ class PhysicsRobot:
         self._striking: set[str] = set()
         self._stall_since: dict[str, float | None] = {"front": None, "rear": None}
         self._stalled = {"front": False, "rear": False}
-        self._slip_hist: deque[tuple[float, np.ndarray, np.ndarray, float, float]] = deque()
+        self._slip_hist: deque[tuple[float, float, float, float]] = deque()  # (t, belt, slid, sign)
+        self._belt_in = 0.0  # commanded main-belt travel while the main tracks bear load, inches
+        self._slid_in = 0.0  # ... and how far the loaded belt slid over the stairs meanwhile
         self._slipping = False
         self.max_face_n: dict[str, float] = {}  # the largest face force each part pressed, N
         self.contacts = 0
@@ -182,6 +184,10 @@ class PhysicsRobot:
         self._geom_name = [name(mujoco.mjtObj.mjOBJ_GEOM, g) for g in range(m.ngeom)]
         self._part = [_part_of(n) for n in self._geom_name]
         self._part_idx = np.array([_PARTS.index(p) for p in self._part])
+        self._belt_geom = {
+            part: self._robot_geom & (self._part_idx == _PARTS.index(part))
+            for part in ("main tracks", "front flipper", "rear flipper")
+        }
         self._face_geom = np.array(
             [not self._robot_geom[g] and self._geom_name[g] != "floor" for g in range(m.ngeom)]
         )
@@ -536,6 +542,25 @@ class PhysicsRobot:
         self._tick_support.append(con.pos[:n][touch, :2].copy())
         robot, other = np.where(r1, g1, g2), np.where(r1, g2, g1)
         adr = con.efc_address[:n]
+        # Belt slip: the belts' contacts' sliding speed over what they touch (the contact's two
+        # tangential rows of J qvel), weighted by their load; against the commanded belt speed. The
+        # flipper belts run with the main belts; a flipper's contacts count while it is not being
+        # swung (a swinging flipper's tip sweeps over the tread: its motion, not the belt's slip).
+        belts = self._belt_geom["main tracks"]
+        for which, part in (("front", "front flipper"), ("rear", "rear flipper")):
+            if self._flipper_cmd[which] == 0.0:
+                belts = belts | self._belt_geom[part]
+        main = touch & belts[robot] & (adr >= 0)
+        if main.any():
+            a = adr[main]
+            fn = d.efc_force[a]
+            load = float(fn.sum())
+            if load > 0.0:
+                sliding = np.hypot(d.efc_vel[a + 1], d.efc_vel[a + 2])
+                dt = self.m.opt.timestep
+                self._slid_in += float(fn @ sliding) / load * dt / IN
+                cmd = self.link.effective
+                self._belt_in += abs(cmd.linear_x_pct) * 0.01 * self.profile.max_speed_in_s * dt
         ok = touch & self._face_geom[other] & (adr >= 0)
         ok &= np.abs(con.frame[:n, 2]) < STRIKE_NORMAL_MAX_Z
         if not ok.any():
@@ -650,28 +675,26 @@ class PhysicsRobot:
         straight = abs(cmd.linear_x_pct) >= SLIP_MIN_PCT and cmd.rotational_z_pct == 0.0
         straight = straight and self._slide is None and self._turn is None
         hist = self._slip_hist
-        if not straight or (hist and hist[-1][4] != sign):
+        if not straight or (hist and hist[-1][3] != sign):
             hist.clear()
         if not straight:
             return
-        pos, r = self._chassis_frame()
-        speed = abs(cmd.linear_x_pct) * 0.01 * p.max_speed_in_s
-        belt = hist[-1][3] + speed * (t - hist[-1][0]) if hist else 0.0
-        hist.append((t, pos.copy(), r[:, 0].copy(), belt, sign))
+        hist.append((t, self._belt_in, self._slid_in, sign))
         window = self.params.run_in
-        while len(hist) > 2 and belt - hist[1][3] >= window:
+        while len(hist) > 2 and self._belt_in - hist[1][1] >= window:
             hist.popleft()
-        t0, p0, ax0, belt0, _ = hist[0]
-        travel = belt - belt0
+        t0, belt0, slid0, _ = hist[0]
+        travel, slid = self._belt_in - belt0, self._slid_in - slid0
         if travel < window:
             return
-        axis = ax0 + r[:, 0]
-        made = sign * float(np.dot(pos - p0, axis / np.linalg.norm(axis))) / IN
-        slip = 1.0 - made / travel
+        slip = slid / travel
         if slip > SLIP_THRESHOLD and not self._slipping:
             self._slipping = True
             self._hazard(
-                "track_slip", t, f"made {made:.1f} in of {travel:.1f} in belt travel in {t - t0:.1f} s"
+                "track_slip",
+                t,
+                f"belts slid {slid:.1f} in over the stairs in {travel:.1f} in of belt travel"
+                f" ({t - t0:.1f} s)",
             )
         elif slip < SLIP_THRESHOLD / 2:
             self._slipping = False
