@@ -51,11 +51,12 @@ STRIKE_NORMAL_MAX_Z = math.sin(math.radians(20.0))  # a contact normal within 20
 # track climbs, stays below it.
 _STRIKE_DRIVE_SIDES = 2.0
 STALL_SPEED_FRACTION = 0.25  # "not moving": under a quarter of the commanded rate
-# Track slip is judged over one tread run of belt travel (the flight's own period): climbing or
-# descending, the belts meet one nosing per run and slip and rock over it, the chassis's origin moving
-# against the belt as it pitches; a window of one run averages over a whole nosing, at any belt speed
-# (at crawl speed a fixed 1 s window saw under 2 in of belt, a fraction of one nosing's lurch).
-SLIP_THRESHOLD = 0.5  # the robot made less than half the belt's travel
+# Track slip: how far the loaded belts slid over what they touch (at their contacts, every physics
+# step), judged over one tread run of belt travel (the flight's own period): climbing or descending,
+# the belts meet one nosing per run and slip for a moment over it, so a window of one run averages
+# over a whole nosing at any belt speed (at crawl speed a fixed 1 s window saw under 2 in of belt, a
+# fraction of one nosing's lurch).
+SLIP_THRESHOLD = 0.5  # the belts slid more than half their travel
 SLIP_MIN_PCT = 10.0  # below 10 % drive the belt speed is too small to judge
 STALL_DWELL_S = 0.25  # a flipper servo above the motor's torque limit this long: stalled
 # A LinearSlip slides the robot down the flight at its ``speed_in_s``: the belts lose traction, so
@@ -166,7 +167,7 @@ class PhysicsRobot:
         self._stall_since: dict[str, float | None] = {"front": None, "rear": None}
         self._stalled = {"front": False, "rear": False}
         self._slip_hist: deque[tuple[float, float, float, float]] = deque()  # (t, belt, slid, sign)
-        self._belt_in = 0.0  # commanded main-belt travel while the main tracks bear load, inches
+        self._belt_in = 0.0  # commanded belt travel while the belts bear load, inches
         self._slid_in = 0.0  # ... and how far the loaded belt slid over the stairs meanwhile
         self._slipping = False
         self.max_face_n: dict[str, float] = {}  # the largest face force each part pressed, N
