@@ -42,13 +42,30 @@ SETTLE_S = 1.0  # the robot is dropped 0.1 in above its start surface and settle
 FALL_DROP_IN = 2.0  # issue 13: a drop of more than 2 in with no contact
 TIP_DWELL_S = 0.25  # centre of mass beside the support polygon this long: rolling over, not a bounce
 STRIKE_NORMAL_MAX_Z = math.sin(math.radians(20.0))  # a contact normal within 20 deg of horizontal
-STRIKE_FORCE_FRACTION = 0.5  # ... pressing with more than half the robot's weight: butting a face
+# A strike is a face force the robot cannot press quasi-statically. Standing or driving slowly, a
+# horizontal push on a face is carried by the belts' traction, at most both tracks' drive force
+# (2 x ``track_drive_force_n``), plus what a slope turns of the weight onto the face: resting on a
+# slope at pitch theta the weight's share along it is W sin(theta), of which cos(theta) is horizontal,
+# W sin(theta) cos(theta) (W / 2 at most, at 45 deg). A face force above that needs the robot's
+# momentum (an impact) or more push than the motors have; a climb's press on a nosing's face, how a
+# track climbs, stays below it.
+_STRIKE_DRIVE_SIDES = 2.0
 STALL_SPEED_FRACTION = 0.25  # "not moving": under a quarter of the commanded rate
-SLIP_WINDOW_S = 1.0  # track slip judged over one second of straight driving
-SLIP_THRESHOLD = 0.5  # the robot made less than half the belt's travel
+# Track slip: how far the loaded belts slid over what they touch (at their contacts, every physics
+# step), judged over one tread run of belt travel (the flight's own period): climbing or descending,
+# the belts meet one nosing per run and slip for a moment over it, so a window of one run averages
+# over a whole nosing at any belt speed (at crawl speed a fixed 1 s window saw under 2 in of belt, a
+# fraction of one nosing's lurch).
+SLIP_THRESHOLD = 0.5  # the belts slid more than half their travel
 SLIP_MIN_PCT = 10.0  # below 10 % drive the belt speed is too small to judge
 STALL_DWELL_S = 0.25  # a flipper servo above the motor's torque limit this long: stalled
-LOST_TRACTION_FACTOR = 0.05  # a LinearSlip: the tread friction drops to 5 % until the slide is done
+# A LinearSlip slides the robot down the flight at its ``speed_in_s``: the belts lose traction, so
+# the commanded drive moves nothing (it still counts as belt travel); the belts carry the robot down
+# the nosings at the slide's speed, contacts and all. Give up after this long a step (a stuck slide).
+SLIDE_GIVE_UP_S_PER_STEP = 3.0
+# A YawSlip turns the robot at the profile's turn rate (a motion, not a pose jump); give up after this
+# long per degree plus as long again (the turn meets a wall).
+TURN_GIVE_UP_S = 0.1
 _NONE4 = (None, None, None, None)
 
 
@@ -125,7 +142,8 @@ class PhysicsRobot:
         for d in (*self._yaw, *self._slips):
             if (d.at_t is None) == (d.at_step is None):
                 raise ValueError(f"{d!r}: give exactly one of at_t, at_step")
-        self._slide: tuple[float, float, float] | None = None  # (start x, distance, give-up time)
+        self._slide: tuple[float, float, float, float] | None = None  # (start x, distance, speed, give up)
+        self._turn: tuple[float, float, float] | None = None  # (start yaw, turn + clockwise, give up), rad
         self._t = 0.0
         self._step = 0  # physics steps since t = 0
         self._started = False
@@ -142,14 +160,17 @@ class PhysicsRobot:
         self._t_prev = 0.0
         # Hazard state.
         self._air_z: float | None = None
-        self._outside_since: float | None = None
+        self._support_hist: deque[tuple[float, np.ndarray]] = deque()  # (tick, contact points x, y)
+        self._tick_support: list[np.ndarray] = []  # this tick's steps' contact points
         self._tipped = False
         self._striking: set[str] = set()
         self._stall_since: dict[str, float | None] = {"front": None, "rear": None}
         self._stalled = {"front": False, "rear": False}
-        self._slip_hist: deque[tuple[float, np.ndarray, np.ndarray, float, bool]] = deque()
+        self._slip_hist: deque[tuple[float, float, float, float]] = deque()  # (t, belt, slid, sign)
+        self._belt_in = 0.0  # commanded belt travel while the belts bear load, inches
+        self._slid_in = 0.0  # ... and how far the loaded belt slid over the stairs meanwhile
         self._slipping = False
-        self.max_strike_n = 0.0
+        self.max_face_n: dict[str, float] = {}  # the largest face force each part pressed, N
         self.contacts = 0
 
     # --- construction -------------------------------------------------------------------------------
@@ -163,10 +184,18 @@ class PhysicsRobot:
         self._robot_geom = np.array([m.geom_bodyid[g] in robot_bodies for g in range(m.ngeom)])
         self._geom_name = [name(mujoco.mjtObj.mjOBJ_GEOM, g) for g in range(m.ngeom)]
         self._part = [_part_of(n) for n in self._geom_name]
+        self._part_idx = np.array([_PARTS.index(p) for p in self._part])
+        self._belt_geom = {
+            part: self._robot_geom & (self._part_idx == _PARTS.index(part))
+            for part in ("main tracks", "front flipper", "rear flipper")
+        }
+        self._face_geom = np.array(
+            [not self._robot_geom[g] and self._geom_name[g] != "floor" for g in range(m.ngeom)]
+        )
+        self._face_peak = np.zeros(len(_PARTS) * m.ngeom)  # (part, geom) -> the tick's peak face force
         self._stair_geoms = [
             g for g in range(m.ngeom) if not self._robot_geom[g] and self._geom_name[g] not in ("floor", "")
         ]
-        self._stair_friction = m.geom_friction[self._stair_geoms, 0].copy()
         self._jnt = {
             n: m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)] for n in ("front", "rear")
         }
@@ -273,7 +302,9 @@ class PhysicsRobot:
         target = round(t1 / self.m.opt.timestep)
         n = target - self._step
         if n > 0:
-            mujoco.mj_step(self.m, self.d, nstep=n)
+            for _ in range(n):  # one step at a time: an impact lasts a few steps, less than a tick
+                mujoco.mj_step(self.m, self.d)
+                self._step_contacts()
             if self.d.warning[_BADQACC].number:
                 # MuJoCo reset the state to the model's origin: the run is over, say so.
                 raise PhysicsUnstable(f"MuJoCo reported an unstable simulation at t = {t1:.2f} s")
@@ -284,6 +315,8 @@ class PhysicsRobot:
         self._t = max(self._t, t1)
         if self._slide is not None:
             self._check_slide()
+        if self._turn is not None:
+            self._check_turn()
 
     def _apply(self, cmd: ActuatorCommand) -> None:
         """The Andros embedded controller: belt speeds from linear X and rotational Z (skid steer:
@@ -291,6 +324,10 @@ class PhysicsRobot:
         p, d = self.profile, self.d
         v = cmd.linear_x_pct * 0.01 * p.max_speed_in_s * IN
         w = -cmd.rotational_z_pct * 0.01 * math.radians(p.max_turn_rate_deg_s)  # + clockwise = -z
+        if self._slide is not None:  # no traction: the belts carry the robot down the flight
+            v, w = -self.facing * self._slide[2], 0.0
+        if self._turn is not None:  # a yaw slip: the robot turns at the profile's rate
+            w = -math.copysign(math.radians(p.max_turn_rate_deg_s), self._turn[1])
         half_gauge = p.track_gauge_in * IN / 2.0
         r = p.track_radius_in * IN
         d.ctrl[self._left] = (v - w * half_gauge) / r
@@ -313,7 +350,7 @@ class PhysicsRobot:
     def _trigger_time_disturbances(self, t: float) -> None:
         for dist in [x for x in self._yaw if x.at_t is not None and x.at_t <= t]:
             self._yaw.remove(dist)
-            self._kick_yaw(dist.deg)
+            self._start_turn(dist.deg)
         for dist in [x for x in self._slips if x.at_t is not None and x.at_t <= t]:
             self._slips.remove(dist)
             self._start_slide(dist)
@@ -324,38 +361,50 @@ class PhysicsRobot:
         k = self.truth.nosings_passed
         for dist in [x for x in self._yaw if x.at_step is not None and k >= x.at_step]:
             self._yaw.remove(dist)
-            self._kick_yaw(dist.deg)
+            self._start_turn(dist.deg)
         for dist in [x for x in self._slips if x.at_step is not None and k >= x.at_step]:
             self._slips.remove(dist)
             self._start_slide(dist)
 
-    def _kick_yaw(self, deg: float) -> None:
-        """A heading kick (+ clockwise): the chassis turned about the vertical through its origin."""
-        d = self.d
-        a = -math.radians(deg)
-        q = np.array([math.cos(a / 2), 0.0, 0.0, math.sin(a / 2)])
-        out = np.zeros(4)
-        mujoco.mju_mulQuat(out, q, d.qpos[3:7].copy())
-        d.qpos[3:7] = out
-        mujoco.mj_forward(self.m, d)
-        self._truth = None
+    def _start_turn(self, deg: float) -> None:
+        """A heading kick (+ clockwise) as a motion: the belts lose their grip on the heading and turn
+        the robot about the vertical at the profile's ``max_turn_rate_deg_s`` until it has turned
+        ``deg`` (or TURN_GIVE_UP_S a degree has passed: a wall or a nosing in the way stops it), the
+        commanded drive otherwise acting. A pose jump would put a 72 in robot's flipper tips 9 in
+        into the side walls of a 44 in flight at 14.5 deg, and the walls throw it back."""
+        _, _, yaw = self._pitch_roll_yaw()
+        self._turn = (yaw, math.radians(deg), self._t + TURN_GIVE_UP_S * (1.0 + abs(deg)))
+        self._apply(self.link.effective)
+
+    def _check_turn(self) -> None:
+        assert self._turn is not None
+        yaw0, want, give_up = self._turn
+        _, _, yaw = self._pitch_roll_yaw()
+        turned = -math.radians(_wrap180(math.degrees(yaw - yaw0)))  # + clockwise
+        if abs(turned) >= abs(want) or self._t >= give_up:
+            self._turn = None
+            self._apply(self.link.effective)
 
     def _start_slide(self, dist: LinearSlip) -> None:
-        """A slide down the flight: the treads lose traction (friction x 0.05) until the robot has
-        slid ``steps * run`` or 3 s per step have passed; the slide itself is physics."""
-        self.m.geom_friction[self._stair_geoms, 0] = self._stair_friction * LOST_TRACTION_FACTOR
+        """A slide down the flight: the tracks lose traction, so the commanded drive moves nothing
+        (it still counts as belt travel), and the belts carry the robot down the flight at the
+        slide's ``speed_in_s`` until it has slid ``steps * run`` (or SLIDE_GIVE_UP_S_PER_STEP a step
+        has passed); going down the nosings is physics. The kinematic world's LinearSlip is the
+        same motion at the same speed."""
         self._slide = (
             float(self.d.qpos[0]),
             dist.steps * self.params.run_in * IN,
-            self._t + 3.0 * dist.steps,
+            dist.speed_in_s * IN,
+            self._t + SLIDE_GIVE_UP_S_PER_STEP * dist.steps,
         )
+        self._apply(self.link.effective)
 
     def _check_slide(self) -> None:
         assert self._slide is not None
-        x0, dist, give_up = self._slide
+        x0, dist, _, give_up = self._slide
         if abs(float(self.d.qpos[0]) - x0) >= dist or self._t >= give_up:
-            self.m.geom_friction[self._stair_geoms, 0] = self._stair_friction
             self._slide = None
+            self._apply(self.link.effective)
 
     # --- pose -----------------------------------------------------------------------------------------
     def _chassis_frame(self) -> tuple[np.ndarray, np.ndarray]:
@@ -479,30 +528,66 @@ class PhysicsRobot:
         self._hazards.append(Hazard(kind, t, detail))
         self._truth = None
 
+    def _step_contacts(self) -> None:
+        """This physics step's robot contacts, kept for the tick's hazards: where they are (the
+        support polygon) and each robot part's summed normal force on each stair geom through
+        contacts whose normal is within 20 deg of horizontal (a face); the tick keeps the peak."""
+        d = self.d
+        n = d.ncon
+        if n == 0:
+            return
+        con = d.contact
+        g1, g2 = con.geom1[:n], con.geom2[:n]
+        r1 = self._robot_geom[g1]
+        touch = r1 != self._robot_geom[g2]
+        self._tick_support.append(con.pos[:n][touch, :2].copy())
+        robot, other = np.where(r1, g1, g2), np.where(r1, g2, g1)
+        adr = con.efc_address[:n]
+        # Belt slip: the belts' contacts' sliding speed over what they touch (the contact's two
+        # tangential rows of J qvel), weighted by their load; against the commanded belt speed. The
+        # flipper belts run with the main belts; a flipper's contacts count while it is not being
+        # swung (a swinging flipper's tip sweeps over the tread: its motion, not the belt's slip).
+        belts = self._belt_geom["main tracks"]
+        for which, part in (("front", "front flipper"), ("rear", "rear flipper")):
+            if self._flipper_cmd[which] == 0.0:
+                belts = belts | self._belt_geom[part]
+        main = touch & belts[robot] & (adr >= 0)
+        if main.any():
+            a = adr[main]
+            fn = d.efc_force[a]
+            load = float(fn.sum())
+            if load > 0.0:
+                sliding = np.hypot(d.efc_vel[a + 1], d.efc_vel[a + 2])
+                dt = self.m.opt.timestep
+                self._slid_in += float(fn @ sliding) / load * dt / IN
+                cmd = self.link.effective
+                self._belt_in += abs(cmd.linear_x_pct) * 0.01 * self.profile.max_speed_in_s * dt
+        ok = touch & self._face_geom[other] & (adr >= 0)
+        ok &= np.abs(con.frame[:n, 2]) < STRIKE_NORMAL_MAX_Z
+        if not ok.any():
+            return
+        key = self._part_idx[robot[ok]] * self.m.ngeom + other[ok]
+        sums = np.bincount(key, weights=d.efc_force[adr[ok]], minlength=self._face_peak.size)
+        np.maximum(self._face_peak, sums, out=self._face_peak)
+
     def _hazard_checks(self, t: float) -> None:
         m, d = self.m, self.d
         n = d.ncon
         g1, g2 = d.contact.geom1[:n], d.contact.geom2[:n]
-        support: list[tuple[float, float]] = []
-        force = np.zeros(6)
-        strike_limit = STRIKE_FORCE_FRACTION * self._weight_n
+        pitch, roll, _ = self._pitch_roll_yaw()
+        strike_limit = self.strike_limit_n(pitch)
         striking: set[str] = set()
+        touch = self._robot_geom[g1] != self._robot_geom[g2]
+        touching = int(np.count_nonzero(touch))  # robot-stair contacts now
+        if not self._tick_support:  # the first tick steps nothing: its own state
+            self._step_contacts()
         pushes: dict[tuple[str, str], float] = {}
-        for i in range(n):
-            a, b = int(g1[i]), int(g2[i])
-            ra, rb = self._robot_geom[a], self._robot_geom[b]
-            if ra == rb:
-                continue
-            robot, other = (a, b) if ra else (b, a)
-            c = d.contact[i]
-            support.append((float(c.pos[0]), float(c.pos[1])))
-            if abs(float(c.frame[2])) < STRIKE_NORMAL_MAX_Z and self._geom_name[other] != "floor":
-                mujoco.mj_contactForce(m, d, i, force)
-                part = self._part[robot]
-                key = (part, self._geom_name[other])
-                pushes[key] = pushes.get(key, 0.0) + float(force[0])
+        for k in np.flatnonzero(self._face_peak > 0.0):
+            part, face = _PARTS[k // m.ngeom], self._geom_name[k % m.ngeom]
+            pushes[(part, face)] = float(self._face_peak[k])
+        self._face_peak[:] = 0.0
         for (part, face), f in pushes.items():
-            self.max_strike_n = max(self.max_strike_n, f)
+            self.max_face_n[part] = max(self.max_face_n.get(part, 0.0), f)
             if f > strike_limit:
                 striking.add(part)
                 if part not in self._striking:
@@ -512,10 +597,10 @@ class PhysicsRobot:
                         f"{part} pressed {f:.0f} N on {face}'s face (limit {strike_limit:.0f} N)",
                     )
         self._striking = striking
-        self.contacts = len(support)
+        self.contacts = touching
         z = float(d.qpos[2]) / IN
         # Fall: no contact at all, and the chassis has dropped > 2 in since contact was lost.
-        if not support:
+        if not touching:
             if self._air_z is None:
                 self._air_z = max(z, self._z_prev) if hasattr(self, "_z_prev") else z
             elif self._air_z - z > FALL_DROP_IN and self._air_z != math.inf:
@@ -525,25 +610,29 @@ class PhysicsRobot:
             self._air_z = None
         self._z_prev = z
         # Tip-over: roll/pitch past the static limits, or the centre of mass outside the support.
-        pitch, roll, _ = self._pitch_roll_yaw()
         p = self.profile
         roll_lim = math.atan2(p.track_gauge_in / 2.0, p.com_height_in)
         pitch_lim = math.atan2(p.chassis_length_in / 2.0 + p.flipper_length_in, p.com_height_in)
         com = d.subtree_com[self._chassis]
-        outside = bool(support) and self._com_outside_sideways(support, com)
-        if outside:
-            if self._outside_since is None:
-                self._outside_since = t
-        else:
-            self._outside_since = None
+        # The support polygon is every contact the robot made at every physics step of the last
+        # TIP_DWELL_S, not the tick's: a loaded belt pair resting on both belts chatters in and out of
+        # contact on one of them from step to step (0.1 in of lift is 0.3 deg of roll), a robot
+        # bouncing over nosings has steps with no contact at all, and a tick is one step in 4.
+        hist = self._support_hist
+        hist.append((t, np.concatenate(self._tick_support) if self._tick_support else np.zeros((0, 2))))
+        self._tick_support = []
+        while t - hist[0][0] > TIP_DWELL_S + 1e-9:
+            hist.popleft()
+        seen = np.concatenate([pts for _, pts in hist])
+        full = t - hist[0][0] >= TIP_DWELL_S - 1e-9
+        dwelt = full and len(seen) > 0 and self._com_outside_sideways(seen, com)
         over = abs(roll) > roll_lim or abs(pitch) > pitch_lim
-        dwelt = self._outside_since is not None and t - self._outside_since >= TIP_DWELL_S
         if (over or dwelt) and not self._tipped:
             why = (
                 f"roll {math.degrees(roll):+.0f} deg, pitch {math.degrees(pitch):+.0f} deg past the static "
                 f"limits ({math.degrees(roll_lim):.0f} / {math.degrees(pitch_lim):.0f} deg)"
                 if over
-                else f"centre of mass beside the support polygon for {TIP_DWELL_S} s"
+                else f"centre of mass beside every contact of the last {TIP_DWELL_S} s"
             )
             self._hazard("tip_over", t, why)
         self._tipped = over or dwelt
@@ -580,32 +669,44 @@ class PhysicsRobot:
                     f"for {STALL_DWELL_S} s at "
                     f"{math.degrees(q):+.0f} deg (motor limit {p.flipper_torque_limit_nm:.0f} N m)",
                 )
-        # Track slip over the last second of straight driving.
+        # Track slip over the last tread run of straight driving (not while a LinearSlip slides the
+        # robot: that traction loss is the disturbance, not the drive's).
         cmd = self.link.effective
+        sign = 1.0 if cmd.linear_x_pct > 0 else -1.0
         straight = abs(cmd.linear_x_pct) >= SLIP_MIN_PCT and cmd.rotational_z_pct == 0.0
-        pos, r = self._chassis_frame()
+        straight = straight and self._slide is None and self._turn is None
         hist = self._slip_hist
-        hist.append((t, pos.copy(), r[:, 0].copy(), cmd.linear_x_pct, straight))
-        while hist and t - hist[0][0] > SLIP_WINDOW_S + 1e-9:
+        if not straight or (hist and hist[-1][3] != sign):
+            hist.clear()
+        if not straight:
+            return
+        hist.append((t, self._belt_in, self._slid_in, sign))
+        window = self.params.run_in
+        while len(hist) > 2 and self._belt_in - hist[1][1] >= window:
             hist.popleft()
-        if len(hist) >= 2 and t - hist[0][0] >= SLIP_WINDOW_S - 1e-9 and all(h[4] for h in hist):
-            t0, p0, ax0, _, _ = hist[0]
-            belt = (
-                sum(abs(h[3]) for h in list(hist)[1:]) * 0.01 * p.max_speed_in_s * (t - t0) / (len(hist) - 1)
+        t0, belt0, slid0, _ = hist[0]
+        travel, slid = self._belt_in - belt0, self._slid_in - slid0
+        if travel < window:
+            return
+        slip = slid / travel
+        if slip > SLIP_THRESHOLD and not self._slipping:
+            self._slipping = True
+            self._hazard(
+                "track_slip",
+                t,
+                f"belts slid {slid:.1f} in over the stairs in {travel:.1f} in of belt travel"
+                f" ({t - t0:.1f} s)",
             )
-            sign = 1.0 if cmd.linear_x_pct > 0 else -1.0
-            axis = ax0 + r[:, 0]
-            made = sign * float(np.dot(pos - p0, axis / np.linalg.norm(axis))) / IN
-            slip = 1.0 - made / belt if belt > 0 else 0.0
-            if slip > SLIP_THRESHOLD and not self._slipping:
-                self._slipping = True
-                self._hazard(
-                    "track_slip", t, f"made {made:.1f} in of {belt:.1f} in belt travel in {SLIP_WINDOW_S} s"
-                )
-            elif slip < SLIP_THRESHOLD / 2:
-                self._slipping = False
+        elif slip < SLIP_THRESHOLD / 2:
+            self._slipping = False
 
-    def _com_outside_sideways(self, support: list[tuple[float, float]], com: np.ndarray) -> bool:
+    def strike_limit_n(self, pitch_rad: float) -> float:
+        """The most face force the robot can press quasi-statically at this pitch: both tracks'
+        drive force plus the weight's horizontal share on a slope, W sin(pitch) cos(pitch)."""
+        drive = _STRIKE_DRIVE_SIDES * self.profile.track_drive_force_n
+        return drive + self._weight_n * abs(math.sin(pitch_rad) * math.cos(pitch_rad))
+
+    def _com_outside_sideways(self, support: np.ndarray, com: np.ndarray) -> bool:
         """The centre of mass outside the support polygon across the robot: its horizontal offset
         along the chassis's lateral axis beyond every contact's. (Along the robot it leaves the
         polygon by design -- the nose goes over an apex or a landing edge and the flippers catch it;
@@ -616,9 +717,9 @@ class PhysicsRobot:
         if n < 1e-6:  # on its side: the roll limit has it
             return False
         lat /= n
-        ys = [lat[0] * x + lat[1] * y for x, y in support]
-        yc = lat[0] * float(com[0]) + lat[1] * float(com[1])
-        return not (min(ys) <= yc <= max(ys))
+        ys = support @ lat
+        yc = float(lat @ com[:2])
+        return not (float(ys.min()) <= yc <= float(ys.max()))
 
     # --- sensors --------------------------------------------------------------------------------------
     def _dropped(self, device: str, t: float) -> bool:
@@ -677,6 +778,9 @@ class PhysicsRobot:
             t, ir[0], ir[1], ir[2], ir[3], dwt[0], dwt[1], dwt[2], dwt[3], comp[0], comp[1], comp[2],
             t - last["ir"], t - last["dwt"], t - last["compass"],
         )  # fmt: skip
+
+
+_PARTS = ("belly", "front flipper", "rear flipper", "main tracks")
 
 
 def _part_of(geom: str) -> str:
