@@ -50,7 +50,6 @@ STRIKE_NORMAL_MAX_Z = math.sin(math.radians(20.0))  # a contact normal within 20
 # momentum (an impact) or more push than the motors have; a climb's press on a nosing's face, how a
 # track climbs, stays below it.
 _STRIKE_DRIVE_SIDES = 2.0
-STALL_SPEED_FRACTION = 0.25  # "not moving": under a quarter of the commanded rate
 # Track slip: how far the loaded belts slid over what they touch (at their contacts, every physics
 # step), judged over one tread run of belt travel (the flight's own period): climbing or descending,
 # the belts meet one nosing per run and slip for a moment over it, so a window of one run averages
