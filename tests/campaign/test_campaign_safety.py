@@ -30,19 +30,14 @@ def test_a_failed_start_leaves_the_last_campaign_as_it_was(tmp_path):
     assert (out / "summary.json").read_text() == '{"runs": 1}\n'
 
 
-def _wait_for_lines(runs, n: int, proc) -> None:
-    deadline = time.monotonic() + 240
-    while time.monotonic() < deadline and not (runs.exists() and runs.read_text().count("\n") >= n):
-        assert proc.poll() is None, proc.communicate()
-        time.sleep(0.05)
-
-
 def test_ctrl_c_writes_the_summary_of_what_finished(tmp_path):
     out = tmp_path / "c"
     argv = [*IPD, "campaign", "--runs", "60", "--seed", "1", "--workers", "1", "--out", str(out)]
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     runs = out / "runs.jsonl"
-    _wait_for_lines(runs, 2, proc)
+    deadline = time.monotonic() + 240
+    while time.monotonic() < deadline and not (runs.exists() and runs.read_text().count("\n") >= 2):
+        time.sleep(0.2)
     proc.send_signal(signal.SIGINT)
     _, stderr = proc.communicate(timeout=240)
     assert proc.returncode == 130, stderr
@@ -88,6 +83,13 @@ def _stand_in(out, runs: int, *, die_run: int | None, sleep_s: float, workers: i
     argv = [sys.executable, "-c", STAND_IN, str(die_seed), str(sleep_s), "campaign", "--runs", str(runs),
             "--seed", "5", "--workers", str(workers), "--out", str(out)]  # fmt: skip
     return subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **popen)
+
+
+def _wait_for_lines(runs, n: int, proc) -> None:
+    deadline = time.monotonic() + 240
+    while time.monotonic() < deadline and not (runs.exists() and runs.read_text().count("\n") >= n):
+        assert proc.poll() is None, proc.communicate()
+        time.sleep(0.05)
 
 
 def test_a_run_whose_worker_exits_is_an_error_run_and_the_others_go_on(tmp_path):
