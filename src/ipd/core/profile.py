@@ -115,6 +115,10 @@ class StairEstimatorTuning:
     pitch_resolution_deg: float = 0.1  # TCM2 output resolution: a saturated reading sits at the rail
     inclinometer_limit_deg: float = 20.0  # TCM2-20 tilt range: a reading saturates here
     pitch_hold_s: float = 0.25  # a pitch reading stands this long (5 samples of the TCM2's 20 Hz)
+    # Spacing of the pitch hypotheses beyond a saturated reading: the 40 in plank rests on its highest
+    # support, so a pitch off by half a step (0.5 deg) moves its far end by 40 sin(0.5 deg) = 0.35 in,
+    # about a beam's noise at its 4-8 in ranges on a textured tread; a coarser grid misplaces the beams.
+    pitch_step_deg: float = 1.0
     switch_prob: float = 0.6  # the reported count changes when another count is this likely
 
 

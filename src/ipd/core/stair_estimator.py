@@ -283,7 +283,9 @@ class StairEstimator:
         # flight (speed up to the profile's top speed), the rounded dimensions (their error grows
         # with the depth below the stair line) and the overhang (on riser hits).
         self._depth = params.rise_in * params.run_in / math.hypot(params.rise_in, params.run_in)
-        self._beta_deg = math.degrees(math.atan2(params.rise_in, params.run_in))
+        # The steepest flight the whole-inch rise and run allow: a saturated pitch may be up to it.
+        tol = tu.dimension_tol_in
+        self._beta_max_deg = math.degrees(math.atan2(params.rise_in + tol, max(params.run_in - tol, tol)))
         self._pos_sd2 = (p.max_speed_in_s * tu.sample_age_s) ** 2 / 3.0 + m.cell_in**2 / 12.0
         self._r_static = tu.texture_rms_in**2
         f = 1 if direction == "ascend" else -1
@@ -400,8 +402,9 @@ class StairEstimator:
         """The chassis pitches (rad, travel frame) each cell may be at, as equally likely
         alternatives: the TCM2's reading, which the flippers and the supports make whatever it is (a
         known input, not a prediction). A reading at the inclinometer's rail (within its
-        resolution) is either that pitch or anything beyond it: the second alternative is the
-        flight's own pose there, never below the rail. Without a reading, the flight's pose."""
+        resolution) is either that pitch or anything beyond it: the flight's own pose there (never
+        below the rail) and a grid of pitches up to the steepest flight the numbers allow. Without a
+        reading, the flight's pose."""
         m, tu = self.model, self.tuning
         assert m is not None
         plank = m.pitch_deg[lo:hi]
@@ -414,12 +417,14 @@ class StairEstimator:
         if abs(abs(z) - lim) > tu.pitch_resolution_deg:
             return [reading]
         sign = 1.0 if z > 0 else -1.0
-        # Beyond the rail, the body may be anywhere up to the flight's pitch (beta): while it pitches
-        # onto the flight or over the edge the world's chain is not the flight's pose, so thirds of
-        # the way from the rail to beta stand beside it.
-        span = max(self._beta_deg - abs(z), 0.0)
-        between = [np.full(hi - lo, math.radians(sign * (abs(z) + f * span))) for f in (1 / 3, 2 / 3)]
-        return [reading, np.radians(sign * np.maximum(sign * plank, abs(z))), *between]
+        # Beyond the rail the body may be at any pitch up to the steepest flight the whole-inch
+        # numbers allow (the real flight may be steeper than the nominal one, and while the body
+        # pitches onto it or over the edge the world's chain is not the flight's pose either), so
+        # pitches every ``pitch_step_deg`` from the rail to that stand beside the flight's own pose.
+        span = max(self._beta_max_deg - abs(z), 0.0)
+        n = math.ceil(span / tu.pitch_step_deg - 1e-9)
+        beyond = [np.full(hi - lo, math.radians(sign * (abs(z) + span * k / n))) for k in range(1, n + 1)]
+        return [reading, np.radians(sign * np.maximum(sign * plank, abs(z))), *beyond]
 
     def _beams_like(
         self,
