@@ -30,14 +30,21 @@ def test_a_failed_start_leaves_the_last_campaign_as_it_was(tmp_path):
     assert (out / "summary.json").read_text() == '{"runs": 1}\n'
 
 
+def _sigint_as_at_a_terminal() -> None:
+    """The campaign's SIGINT at its default, as under a terminal's Ctrl-C, whatever the test runner
+    inherited: a shell's background job ignores SIGINT and so would its children (that campaign is
+    stopped by SIGTERM: the test below with SIGINT ignored)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_ctrl_c_writes_the_summary_of_what_finished(tmp_path):
     out = tmp_path / "c"
     argv = [*IPD, "campaign", "--runs", "60", "--seed", "1", "--workers", "1", "--out", str(out)]
-    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=_sigint_as_at_a_terminal
+    )
     runs = out / "runs.jsonl"
-    deadline = time.monotonic() + 240
-    while time.monotonic() < deadline and not (runs.exists() and runs.read_text().count("\n") >= 2):
-        time.sleep(0.2)
+    _wait_for_lines(runs, 2, proc)
     proc.send_signal(signal.SIGINT)
     _, stderr = proc.communicate(timeout=240)
     assert proc.returncode == 130, stderr
