@@ -134,3 +134,20 @@ def test_ipd_stairs_counter_estimator(tmp_path):
     assert json.loads(fallback.stdout.strip().splitlines()[-1])["counter"] == "rules"
     bad = _stairs(str(path), "--counter", "estimator", "--stairs", "7,eleven,5")
     assert bad.returncode == 2 and "--stairs" in bad.stderr and "Traceback" not in bad.stderr
+
+
+def test_a_saturated_pitch_stands_for_every_pitch_up_to_the_steepest_flight_the_numbers_allow():
+    """Beyond the TCM2's rail the body may be steeper than the nominal flight (6 / 12 in may be
+    6.5 / 11.5: 29.5 deg, not 26.6): the alternatives reach that, no more than pitch_step_deg apart."""
+    tu = ANDROS.stair_estimator
+    est = StairEstimator(ANDROS)
+    est.reset(StairParams(6.0, 12.0, 27), "ascend")
+    est.update(0.0, None, None, 0.0, tu.inclinometer_limit_deg)
+    lo, hi = est.lo, est.hi
+    pitches = np.degrees([alt[0] for alt in est._pose_pitches(lo, hi)])
+    steepest = np.degrees(np.arctan2(6.0 + tu.dimension_tol_in, 12.0 - tu.dimension_tol_in))
+    grid = np.sort(np.unique(np.round(np.r_[pitches, tu.inclinometer_limit_deg], 6)))
+    assert grid[0] == pytest.approx(tu.inclinometer_limit_deg) and grid[-1] == pytest.approx(steepest)
+    assert np.diff(grid).max() <= tu.pitch_step_deg + 1e-9
+    est.update(0.05, None, None, 0.0, 12.0)  # off the rail: the reading is the pitch
+    assert len(est._pose_pitches(lo, hi)) == 1

@@ -59,3 +59,13 @@ def test_textured_overhanging_flight_counted_exactly() -> None:
     params = StairParams(7, 11, 6, 90.0)
     surface = SurfaceSpec(texture_rms_in=0.05, texture_seed=2, overhang_in=1.0)
     assert _surface_run("estimator", surface, params) == (True, 6, 6)
+
+
+@pytest.mark.slow
+def test_a_flight_steeper_than_its_whole_inch_numbers_keeps_its_count() -> None:
+    """6.46 / 11.75 in (28.8 deg) is given as 6 / 12 (26.6 deg): past the inclinometer's 20 deg rail
+    the body is steeper than the nominal flight; with alternatives only up to the nominal pitch the
+    count fell 9 behind over 27 steps (docs/CAMPAIGN.md, 2026-12-22 second session)."""
+    params = StairParams(6.46, 11.75, 27, 310.4)
+    r = run_behavior("ascend", params, profile=ESTIMATOR, seed=2404479399)
+    assert (r["result"], r["steps_counted"], r["steps_true"]) == ("SUCCESS", 27, 27), r
