@@ -423,7 +423,8 @@ class StairEstimator:
         # pitches every ``pitch_step_deg`` from the rail to that stand beside the flight's own pose.
         span = max(self._beta_max_deg - abs(z), 0.0)
         n = math.ceil(span / tu.pitch_step_deg - 1e-9)
-        beyond = [np.full(hi - lo, math.radians(sign * (abs(z) + span * k / n))) for k in range(1, n + 1)]
+        grid = np.radians(sign * (abs(z) + span * np.arange(1, n + 1) / max(n, 1)))
+        beyond = np.broadcast_to(grid[:, None], (n, hi - lo))  # rows of one view: no array a pitch
         return [reading, np.radians(sign * np.maximum(sign * plank, abs(z))), *beyond]
 
     def _beams_like(
